@@ -1,0 +1,389 @@
+"""Shared machinery of the three tasks: the arm-and-object CMDP as a Gymnasium env.
+
+Task contract (ManiSkill style): ``reset`` initialises an episode (object instance,
+object pose, articulation, arm noise), ``_observe`` builds the observation dict,
+``evaluate`` returns success and its flags, ``_reward_terms`` returns the named reward
+terms (weights in ``TaskConfig.reward``) and the energy cost is its own channel in
+``info["cost"]`` (OmniSafe's CMDP convention).
+
+Reward terms (paper Eq. 34), each computed after the control step:
+  r_reach = 1 - tanh(k * ||p_tcp - p_target||), p_target the grasp site of the target
+            part (the handle, or the valve's rim/lever), k = ``reach_sharpness``.
+  r_align = clip(delta_progress / align_full_rate, -1, 1): the part moving in its
+            opening (or turning) direction during this step.
+  r_goal  = clip(progress, 0, 1), progress = (q - q_ref) / (q_target - q_ref).
+  r_vis   = 1 if p_target projects inside the hand camera's image (in front of it), else 0.
+  r_grasp = 0.5 * (number of finger pads touching the target part), in [0, 1].
+Energy cost (paper Eq. 35): c_t = beta * mean over the substeps of ||qdot||^2 (7 arm joints).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from ..common.config import RewardScales, TaskConfig
+from . import kinematics, robot
+from .objects import PART_CLASSES, ArticulatedObject, draw_instance, make_object
+from .scene import Scene, compile_scene
+
+OBS_MODES = ("proprio", "state", "rgbd")
+CONTROL_MODES = ("joint_delta", "ee_delta")
+DEPTH_FAR = 10.0  # depth beyond this (background) is clipped (m)
+_SCENE_CACHE = 32  # compiled scenes kept per env
+_RENDER_CACHE = 4  # GL renderers kept per env (each holds a context: ~100 ms to make)
+_GEOM_TYPE = int(mujoco.mjtObj.mjOBJ_GEOM)
+
+
+class ArmTaskEnv(gym.Env):
+    """Base class; subclasses set ``category`` and the per-task defaults."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    category: ClassVar[str] = ""
+    default_reward: ClassVar[RewardScales] = RewardScales()
+    # Per-episode object pose ranges: x of the object frame (m), y (m), yaw (rad).
+    pose_x: ClassVar[tuple[float, float]] = (0.85, 0.95)
+    pose_y: ClassVar[tuple[float, float]] = (-0.1, 0.1)
+    pose_yaw: ClassVar[tuple[float, float]] = (-0.25, 0.25)
+
+    def __init__(self, obs_mode: str = "state", control_mode: str = "joint_delta", split: str = "train",
+                 config: TaskConfig | None = None, render_mode: str | None = None,
+                 objects: list[ArticulatedObject] | None = None, instance_ids: list[int] | None = None):
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; known: {OBS_MODES}")
+        if control_mode not in CONTROL_MODES:
+            raise ValueError(f"unknown control_mode {control_mode!r}; known: {CONTROL_MODES}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"unknown render_mode {render_mode!r}; known: None, 'rgb_array'")
+        if split not in ("train", "test", "sample"):
+            raise ValueError(f"unknown split {split!r}; known: train, test, sample")
+        if config is None:
+            config = TaskConfig(reward=self.default_reward)
+        if not isinstance(config, TaskConfig):
+            raise ValueError(f"config must be a TaskConfig, got {type(config).__name__}")
+        if objects is not None and not objects:
+            raise ValueError("objects, when given, must be a non-empty list of ArticulatedObject")
+        self.obs_mode, self.control_mode, self.split = obs_mode, control_mode, split
+        self.cfg, self.render_mode = config, render_mode
+        self._objects = list(objects) if objects is not None else None
+        self._instance_ids = list(instance_ids) if instance_ids is not None else None
+        self.limits = robot.joint_limits()
+        self._scenes: OrderedDict[str, tuple[Scene, mujoco.MjData]] = OrderedDict()
+        self._renderers: OrderedDict[tuple[str, int, int], mujoco.Renderer] = OrderedDict()
+        self.scene: Scene | None = None
+        self.data: mujoco.MjData | None = None
+
+        n_act = 8 if control_mode == "joint_delta" else 7
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
+        self.observation_space = self._make_observation_space()
+        self._needs_reset = True
+
+    # ------------------------------------------------------------------ spaces
+    def _make_observation_space(self) -> spaces.Dict:
+        lim = self.limits
+        obs = {
+            "qpos": spaces.Box(lim.lower.astype(np.float32), lim.upper.astype(np.float32), dtype=np.float32),
+            "gripper": spaces.Box(0.0, 2 * robot.FINGER_TRAVEL + 0.01, shape=(1,), dtype=np.float32),
+            "tcp_pose": spaces.Box(np.array([-3] * 3 + [-1] * 4, np.float32), np.array([3] * 3 + [1] * 4, np.float32),
+                                   dtype=np.float32),
+        }
+        if self.obs_mode == "state":
+            obs["task"] = spaces.Box(-20.0, 20.0, shape=(16,), dtype=np.float32)
+        if self.obs_mode == "rgbd":
+            h, w = self.cfg.image_height, self.cfg.image_width
+            obs["rgb"] = spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8)
+            obs["depth"] = spaces.Box(0.0, DEPTH_FAR, shape=(h, w), dtype=np.float32)
+            obs["seg"] = spaces.Box(0, len(PART_CLASSES) - 1, shape=(h, w), dtype=np.int16)
+        return spaces.Dict(obs)
+
+    # ------------------------------------------------------------------ episode
+    def _select_object(self, options: dict) -> ArticulatedObject:
+        if self._objects is not None:
+            idx = int(options.get("object_index", self.np_random.integers(len(self._objects))))
+            return self._objects[idx]
+        if "instance_id" in options:
+            return make_object(self.category, int(options["instance_id"]))
+        if self._instance_ids is not None:
+            return make_object(self.category, int(self._instance_ids[self.np_random.integers(len(self._instance_ids))]))
+        return make_object(self.category, draw_instance(self.split, self.np_random))
+
+    def _load(self, obj: ArticulatedObject) -> None:
+        if obj.name in self._scenes:
+            self._scenes.move_to_end(obj.name)
+        else:
+            scene = compile_scene(obj, self.cfg)
+            self._scenes[obj.name] = (scene, mujoco.MjData(scene.model))
+            while len(self._scenes) > _SCENE_CACHE:
+                old, _ = self._scenes.popitem(last=False)
+                for key in [k for k in self._renderers if k[0] == old]:
+                    self._renderers.pop(key).close()
+        self.scene, self.data = self._scenes[obj.name]
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = dict(options or {})
+        obj = self._select_object(options)
+        self._load(obj)
+        sc, m, d, rng, cfg = self.scene, self.scene.model, self.data, self.np_random, self.cfg
+        px = cfg_range(cfg, "pose_x", self.pose_x)
+        x, y = rng.uniform(*px), rng.uniform(*cfg_range(cfg, "pose_y", self.pose_y))
+        yaw = rng.uniform(*cfg_range(cfg, "pose_yaw", self.pose_yaw))
+        m.body_pos[sc.root_body] = [x, y, 0.0]
+        m.body_quat[sc.root_body] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        mujoco.mj_resetData(m, d)
+        q_arm = robot.HOME_QPOS + rng.uniform(-cfg.arm_init_noise, cfg.arm_init_noise, size=7)
+        d.qpos[sc.arm_qpos] = np.clip(q_arm, self.limits.lower, self.limits.upper)
+        d.qpos[sc.finger_qpos] = robot.FINGER_TRAVEL
+        q0 = rng.uniform(*obj.init_range)
+        d.qpos[sc.obj_qpos] = q0
+        self._q_target = d.qpos[sc.arm_qpos].copy()
+        d.ctrl[sc.arm_act] = self._q_target
+        d.ctrl[sc.gripper_act] = robot.FINGER_TRAVEL
+        mujoco.mj_forward(m, d)
+        self._q_ref = q0 if obj.relative_target else 0.0
+        self._q_goal = q0 + obj.target if obj.relative_target else obj.target
+        self._warnings = int(d.warning.number.sum())
+        self._steps = 0
+        self._progress = self._compute_progress()
+        self._needs_reset = False
+        self._episode = dict(instance=obj.name, pose=(float(x), float(y), float(yaw)), q0=float(q0))
+        self._last_obs = self._observe()
+        return self._last_obs, {"object": obj.name, "pose": self._episode["pose"], "q0": float(q0)}
+
+    # ------------------------------------------------------------------ step
+    def _check_action(self, action) -> np.ndarray:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"action must be numeric, got {type(action).__name__}: {err}") from err
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}; {self.control_mode} expects {self.action_space.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf at index {np.flatnonzero(~np.isfinite(a)).tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def _arm_targets(self, a: np.ndarray) -> tuple[np.ndarray, float]:
+        """Joint targets (7,) and the finger target (m) for a clipped action."""
+        sc, d, cfg = self.scene, self.data, self.cfg
+        qpos = d.qpos[sc.arm_qpos]
+        if self.control_mode == "joint_delta":
+            target = self._q_target + cfg.max_joint_delta * a[:7]  # Eq. 33: delta target joint positions
+            grip = a[7]
+        else:
+            dq = self._ee_delta_dq(a[:3] * cfg.ee_max_pos_delta, a[3:6] * cfg.ee_max_rot_delta)
+            peak = np.max(np.abs(dq)) / cfg.max_joint_delta
+            target = qpos + (dq / peak if peak > 1.0 else dq)
+            grip = a[6]
+        target = np.clip(target, qpos - cfg.max_target_lead, qpos + cfg.max_target_lead)
+        target = np.clip(target, self.limits.lower, self.limits.upper)
+        return target, robot.FINGER_TRAVEL * (1.0 - (grip + 1.0) / 2.0)  # -1 open, +1 closed
+
+    def _ee_delta_dq(self, dpos: np.ndarray, drot: np.ndarray) -> np.ndarray:
+        sc, d = self.scene, self.data
+        return kinematics.dls_step(sc.model, d, sc.tcp_site, sc.arm_dof, dpos, drot, self.cfg.ik_damping)
+
+    def step(self, action):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (the episode ended or never started)")
+        a = self._check_action(action)
+        sc, m, d, cfg = self.scene, self.scene.model, self.data, self.cfg
+        self._q_target, finger = self._arm_targets(a)
+        d.ctrl[sc.arm_act] = self._q_target
+        d.ctrl[sc.gripper_act] = finger
+        sq_speed, work = 0.0, 0.0
+        error = None
+        for _ in range(cfg.substeps):
+            mujoco.mj_step(m, d)
+            qd = d.qvel[sc.arm_dof]
+            sq_speed += float(qd @ qd)
+            tau = d.qfrc_actuator[sc.arm_dof] + d.qfrc_gravcomp[sc.arm_dof]
+            work += float(np.abs(tau * qd).sum()) * m.opt.timestep
+        warnings = int(d.warning.number.sum())
+        if warnings > self._warnings or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            kinds = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
+            error = f"physics became unstable (MuJoCo warnings: {kinds or 'non-finite state'})"
+        self._steps += 1
+        truncated = self._steps >= cfg.max_steps
+        if error is not None:
+            self._needs_reset = True
+            info = dict(physics_error=error, cost=0.0, energy=0.0, power=0.0, success=False)
+            return self._last_obs, 0.0, False, True, info
+        energy = sq_speed / cfg.substeps  # mean ||qdot||^2 over the substeps (Eq. 35 without beta)
+        progress = self._compute_progress()
+        terms = self._reward_terms(progress - self._progress, progress)
+        self._progress = progress
+        w = cfg.reward
+        reward = (w.reach * terms["reach"] + w.align * terms["align"] + w.goal * terms["goal"]
+                  + w.vis * terms["vis"] + w.grasp * terms["grasp"])
+        ev = self.evaluate()
+        terminated = bool(ev["success"] and cfg.terminate_on_success)
+        self._needs_reset = terminated or truncated
+        self._last_obs = self._observe()
+        info = dict(cost=cfg.energy_beta * energy, energy=energy, power=work, reward_terms=terms,
+                    elapsed_steps=self._steps, **ev)
+        return self._last_obs, float(reward), terminated, truncated, info
+
+    @property
+    def joint_targets(self) -> np.ndarray:
+        """Current PD targets (7,) of the arm joints."""
+        return self._q_target.copy()
+
+    @property
+    def goal(self) -> tuple[float, float]:
+        """(q_ref, q_goal) of the operated joint: progress = (q - q_ref) / (q_goal - q_ref)."""
+        return self._q_ref, self._q_goal
+
+    # ------------------------------------------------------------------ task quantities
+    def _compute_progress(self) -> float:
+        q = float(self.data.qpos[self.scene.obj_qpos])
+        return (q - self._q_ref) / (self._q_goal - self._q_ref)
+
+    def target_point(self) -> np.ndarray:
+        """World position (3,) of the target part: its grasp site, else its geoms' centre."""
+        sc, d = self.scene, self.data
+        if sc.grasp_site >= 0:
+            return d.site_xpos[sc.grasp_site].copy()
+        return d.geom_xpos[sc.target_geoms].mean(axis=0)
+
+    def _part_speeds(self) -> tuple[float, float]:
+        """(linear speed of the target point, angular speed) of the moving part."""
+        sc, d = self.scene, self.data
+        qd = abs(float(d.qvel[sc.obj_dof]))
+        if not sc.hinge:
+            return qd, 0.0
+        axis = d.xaxis[sc.obj_joint]
+        r = self.target_point() - d.xanchor[sc.obj_joint]
+        return qd * float(np.linalg.norm(r - np.dot(r, axis) * axis)), qd
+
+    def evaluate(self) -> dict[str, Any]:
+        """Success and the flags it is made of."""
+        cfg, obj = self.cfg, self.scene.obj
+        progress = self._compute_progress()
+        if obj.relative_target:
+            turned = progress > cfg.valve_success_fraction
+            return dict(success=bool(turned), turned=bool(turned), progress=progress)
+        lin, ang = self._part_speeds()
+        opened = progress >= cfg.success_fraction
+        static = lin < cfg.static_lin_vel and ang < cfg.static_ang_vel
+        return dict(success=bool(opened and static), opened=bool(opened), static=bool(static), progress=progress)
+
+    def _reward_terms(self, d_progress: float, progress: float) -> dict[str, float]:
+        sc, d, cfg = self.scene, self.data, self.cfg
+        p = self.target_point()
+        dist = float(np.linalg.norm(d.site_xpos[sc.tcp_site] - p))
+        return dict(reach=1.0 - float(np.tanh(cfg.reach_sharpness * dist)),
+                    align=float(np.clip(d_progress / cfg.align_full_rate, -1.0, 1.0)),
+                    goal=float(np.clip(progress, 0.0, 1.0)),
+                    vis=float(self._in_view(p)),
+                    grasp=0.5 * self._pads_touching())
+
+    def _in_view(self, p: np.ndarray) -> bool:
+        sc, d, cfg = self.scene, self.data, self.cfg
+        pc = d.cam_xmat[sc.hand_camera].reshape(3, 3).T @ (p - d.cam_xpos[sc.hand_camera])
+        depth = -pc[2]  # cameras look along their -z
+        if depth <= 0:
+            return False
+        tan_v = np.tan(np.radians(sc.model.cam_fovy[sc.hand_camera]) / 2)
+        tan_h = tan_v * cfg.image_width / cfg.image_height
+        return abs(pc[0]) / depth < tan_h and abs(pc[1]) / depth < tan_v
+
+    def _pads_touching(self) -> int:
+        sc, d = self.scene, self.data
+        if d.ncon == 0:
+            return 0
+        g = d.contact.geom[: d.ncon]
+        hits = 0
+        for pad in sc.pad_geoms:
+            other = np.where(g[:, 0] == pad, g[:, 1], np.where(g[:, 1] == pad, g[:, 0], -1))
+            hits += int(np.isin(other[other >= 0], sc.target_geoms).any())
+        return hits
+
+    # ------------------------------------------------------------------ observations
+    def _observe(self) -> dict[str, np.ndarray]:
+        sc, d = self.scene, self.data
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, d.site_xmat[sc.tcp_site])
+        quat = quat if quat[0] >= 0 else -quat  # one sign per rotation: same pose, same numbers
+        obs = {
+            "qpos": d.qpos[sc.arm_qpos].astype(np.float32),
+            "gripper": np.array([d.qpos[sc.finger_qpos].sum()], dtype=np.float32),
+            "tcp_pose": np.concatenate([d.site_xpos[sc.tcp_site], quat]).astype(np.float32),
+        }
+        if self.obs_mode == "state":
+            obs["task"] = self.task_state().astype(np.float32)
+        if self.obs_mode == "rgbd":
+            obs.update(self.render_hand_camera())
+        return obs
+
+    def task_state(self) -> np.ndarray:
+        """Privileged task state (16,): target point (3), target part quat (4), joint axis
+        (3), joint anchor (3), joint position q (1), progress (1), goal q (1)."""
+        sc, d = self.scene, self.data
+        quat = np.empty(4)
+        if sc.grasp_site >= 0:
+            mujoco.mju_mat2Quat(quat, d.site_xmat[sc.grasp_site])
+        else:
+            quat[:] = d.xquat[sc.moving_body]
+        quat = quat if quat[0] >= 0 else -quat
+        q = float(d.qpos[sc.obj_qpos])
+        return np.concatenate([self.target_point(), quat, d.xaxis[sc.obj_joint], d.xanchor[sc.obj_joint],
+                               [q, self._compute_progress(), self._q_goal]])
+
+    def _renderer(self, height: int, width: int) -> mujoco.Renderer:
+        key = (self.scene.obj.name, height, width)
+        if key in self._renderers:
+            self._renderers.move_to_end(key)
+            return self._renderers[key]
+        r = mujoco.Renderer(self.scene.model, height, width)
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+        self._renderers[key] = r
+        while len(self._renderers) > _RENDER_CACHE:
+            self._renderers.popitem(last=False)[1].close()
+        return r
+
+    def render_hand_camera(self) -> dict[str, np.ndarray]:
+        """The hand camera's rgb (H, W, 3) uint8, depth (H, W) float32 m, seg (H, W) int16."""
+        sc, d = self.scene, self.data
+        r = self._renderer(self.cfg.image_height, self.cfg.image_width)
+        r.update_scene(d, camera=sc.hand_camera)
+        rgb = r.render().copy()
+        r.enable_depth_rendering()
+        depth = np.clip(r.render(), 0.0, DEPTH_FAR).astype(np.float32)
+        r.disable_depth_rendering()
+        r.enable_segmentation_rendering()
+        ids = r.render()
+        r.disable_segmentation_rendering()
+        geom = (ids[..., 1] == _GEOM_TYPE) & (ids[..., 0] >= 0)
+        seg = np.full(ids.shape[:2], len(PART_CLASSES) - 1, dtype=np.int16)
+        seg[geom] = sc.geom_part[ids[..., 0][geom]]
+        return {"rgb": rgb, "depth": depth, "seg": seg}
+
+    def camera_intrinsics(self) -> np.ndarray:
+        """Pinhole intrinsics K (3, 3) of the hand camera in pixels."""
+        h, w = self.cfg.image_height, self.cfg.image_width
+        f = (h / 2) / np.tan(np.radians(robot.CAMERA_FOVY) / 2)
+        return np.array([[f, 0, w / 2], [0, f, h / 2], [0, 0, 1.0]])
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.scene is None:
+            return None
+        r = self._renderer(self.cfg.render_height, self.cfg.render_width)
+        r.update_scene(self.data, camera=self.scene.scene_camera)
+        return r.render().copy()
+
+    def close(self):
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+
+def cfg_range(cfg: TaskConfig, name: str, default: tuple[float, float]) -> tuple[float, float]:
+    value = getattr(cfg, name, None)
+    return default if value is None else value

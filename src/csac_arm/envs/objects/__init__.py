@@ -1,0 +1,54 @@
+"""Procedural articulated objects and the fixed train / test split.
+
+An object is a pure function of (category, instance id). Splits:
+  train:  ids 0..3 (4 per category, as in the paper)
+  test:   ids 1000..1019 (20 held-out per category)
+  sample: a fresh id >= 1_000_000 drawn from the episode's generator
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import CATEGORIES, PART_CLASSES, PART_ID, ArticulatedObject, instance_rng
+from .custom import load_custom_object
+from .door import make_door
+from .drawer import make_drawer
+from .valve import make_valve
+
+TRAIN_IDS = (0, 1, 2, 3)
+TEST_IDS = tuple(range(1000, 1020))
+SAMPLE_MIN_ID = 1_000_000
+SPLITS = ("train", "test", "sample")
+
+_MAKERS = {"door": make_door, "drawer": make_drawer, "valve": make_valve}
+
+
+def make_object(category: str, instance_id: int) -> ArticulatedObject:
+    """Build object ``instance_id`` of ``category`` ('door', 'drawer' or 'valve')."""
+    if category not in _MAKERS:
+        raise ValueError(f"unknown object category {category!r}; known: {sorted(_MAKERS)}")
+    return _MAKERS[category](int(instance_id))
+
+
+def split_ids(split: str) -> tuple[int, ...]:
+    """Instance ids of a fixed split ('train' or 'test')."""
+    if split == "train":
+        return TRAIN_IDS
+    if split == "test":
+        return TEST_IDS
+    raise ValueError(f"split {split!r} has no fixed ids; fixed splits: train, test (or use 'sample')")
+
+
+def draw_instance(split: str, rng: np.random.Generator) -> int:
+    """An instance id of ``split`` drawn with ``rng``."""
+    if split == "sample":
+        return int(rng.integers(SAMPLE_MIN_ID, 2**31 - 1))
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; known: {SPLITS}")
+    ids = split_ids(split)
+    return int(ids[rng.integers(len(ids))])
+
+
+__all__ = ["ArticulatedObject", "CATEGORIES", "PART_CLASSES", "PART_ID", "SPLITS", "TEST_IDS", "TRAIN_IDS",
+           "draw_instance", "instance_rng", "load_custom_object", "make_object", "split_ids"]

@@ -1,0 +1,127 @@
+"""Scene assembly: table, lights, robot and one articulated object, compiled once per
+object; every name the env needs is resolved to an id here, once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..common.config import TaskConfig
+from . import robot
+from .objects import PART_ID, ArticulatedObject
+
+OBJECT_PREFIX = "object/"
+TABLE_SIZE = (0.9, 0.9, 0.4)  # half sizes (m); the top is the world anchor z = 0
+
+
+def build_spec(obj: ArticulatedObject, cfg: TaskConfig) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec()
+    spec.modelname = f"csac_arm-{obj.name}"
+    spec.compiler.degree = False  # every angle in this code base is in radians
+    spec.option.timestep = cfg.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # stable frictional grasps
+    spec.option.impratio = 10.0
+    spec.option.noslip_iterations = 0
+    # Cheap GL: no shadows, no reflections, no multisampling (see DEVELOPERS.md).
+    spec.visual.quality.shadowsize = 0
+    spec.visual.quality.offsamples = 0
+    spec.visual.map.znear = 0.01
+    spec.visual.global_.offwidth = max(cfg.render_width, cfg.image_width)
+    spec.visual.global_.offheight = max(cfg.render_height, cfg.image_height)
+    spec.stat.extent = 2.0
+
+    world = spec.worldbody
+    world.add_light(name="light_key", pos=[0.3, -0.6, 2.0], dir=[0, 0.3, -1], diffuse=[0.7, 0.7, 0.7],
+                    castshadow=False)
+    world.add_light(name="light_fill", pos=[-0.5, 0.8, 1.5], dir=[0.3, -0.4, -1], diffuse=[0.35, 0.35, 0.35],
+                    castshadow=False)
+    world.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_SIZE),
+                   pos=[0.6, 0, -TABLE_SIZE[2]], rgba=[0.55, 0.5, 0.45, 1],
+                   contype=robot.WORLD_CONTYPE, conaffinity=robot.WORLD_CONAFFINITY)
+    world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[4, 4, 0.1],
+                   pos=[0, 0, -2 * TABLE_SIZE[2]], rgba=[0.3, 0.32, 0.35, 1], contype=0, conaffinity=0)
+    world.add_camera(name="scene_camera", pos=[0.35, -1.55, 0.95], xyaxes=[0.98, 0.2, 0, -0.08, 0.4, 0.91],
+                     fovy=50)
+    robot.add_robot(spec)
+    frame = world.add_frame(name="object_frame")
+    spec.attach(obj.spec.copy(), prefix=OBJECT_PREFIX, frame=frame)
+    return spec
+
+
+@dataclass
+class Scene:
+    """A compiled scene and the ids the env uses."""
+
+    obj: ArticulatedObject
+    model: mujoco.MjModel
+    arm_qpos: np.ndarray  # (7,) qpos addresses of the arm joints
+    arm_dof: np.ndarray  # (7,) dof addresses of the arm joints
+    arm_act: np.ndarray  # (7,) actuator ids of the arm servos
+    gripper_act: int
+    finger_qpos: np.ndarray  # (2,) qpos addresses of left, right finger
+    finger_dof: np.ndarray
+    tcp_site: int
+    hand_camera: int
+    scene_camera: int
+    root_body: int
+    obj_joint: int
+    obj_qpos: int
+    obj_dof: int
+    moving_body: int  # the body the operated joint moves
+    grasp_site: int  # -1 if the object has none
+    geom_part: np.ndarray  # (ngeom,) part class id of every geom
+    target_geoms: np.ndarray  # geoms of the target part class on the moving subtree
+    pad_geoms: np.ndarray  # (2,) left and right pad
+    hinge: bool  # True: revolute joint, False: prismatic
+
+
+def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
+    spec = build_spec(obj, cfg)
+    try:
+        model = spec.compile()
+    except Exception as err:
+        raise ValueError(f"object {obj.name!r} does not compile into a scene: {err}") from err
+    name = lambda kind, n: mujoco.mj_name2id(model, kind, n)  # noqa: E731
+    J, B, G, S, A, C = (mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM,
+                        mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_CAMERA)
+    arm_j = [name(J, f"robot/{j}") for j in robot.ARM_JOINTS]
+    fingers = [name(J, "robot/left_finger_joint"), name(J, "robot/right_finger_joint")]
+    obj_joint = name(J, OBJECT_PREFIX + obj.joint)
+    if obj_joint < 0:
+        raise ValueError(f"object {obj.name!r}: joint {obj.joint!r} not found after attaching")
+    moving = int(model.jnt_bodyid[obj_joint])
+
+    geom_part = np.full(model.ngeom, PART_ID["other"], dtype=np.int16)
+    for gname, cls in obj.parts.items():
+        gid = name(G, OBJECT_PREFIX + gname)
+        if gid < 0:
+            raise ValueError(f"object {obj.name!r}: part geom {gname!r} not found")
+        geom_part[gid] = PART_ID[cls]
+    # The target part: geoms of the target class in the moving body's subtree.
+    subtree = {moving}
+    for b in range(model.nbody):
+        if int(model.body_parentid[b]) in subtree:
+            subtree.add(b)
+    target_cls = PART_ID[obj.target_part]
+    target = [g for g in range(model.ngeom) if geom_part[g] == target_cls and int(model.geom_bodyid[g]) in subtree]
+    if not target:
+        target = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) == moving]
+    grasp = name(S, OBJECT_PREFIX + obj.grasp_site) if obj.grasp_site else -1
+    return Scene(
+        obj=obj, model=model,
+        arm_qpos=np.array([model.jnt_qposadr[j] for j in arm_j]),
+        arm_dof=np.array([model.jnt_dofadr[j] for j in arm_j]),
+        arm_act=np.array([name(A, f"robot/{j}_servo") for j in robot.ARM_JOINTS]),
+        gripper_act=name(A, "robot/gripper_servo"),
+        finger_qpos=np.array([model.jnt_qposadr[j] for j in fingers]),
+        finger_dof=np.array([model.jnt_dofadr[j] for j in fingers]),
+        tcp_site=name(S, "robot/tcp"), hand_camera=name(C, "robot/hand_camera"),
+        scene_camera=name(C, "scene_camera"), root_body=name(B, OBJECT_PREFIX + "root"),
+        obj_joint=obj_joint, obj_qpos=int(model.jnt_qposadr[obj_joint]), obj_dof=int(model.jnt_dofadr[obj_joint]),
+        moving_body=moving, grasp_site=grasp, geom_part=geom_part, target_geoms=np.array(target),
+        pad_geoms=np.array([name(G, "robot/left_pad"), name(G, "robot/right_pad")]),
+        hinge=int(model.jnt_type[obj_joint]) == mujoco.mjtJoint.mjJNT_HINGE,
+    )
