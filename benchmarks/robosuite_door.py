@@ -12,7 +12,7 @@ What it measures
        no multisampling; see ``apply_cheap_gl``).
 
     Actions are uniform random in the env's action space (seeded numpy rng, drawn
-    before timing). Each env is reset once, stepped ``--warmup`` steps (default 50;
+    before timing). Each env (hard_reset=False) is reset once, stepped ``--warmup`` steps (default 50;
     this also absorbs numba JIT compilation of the controller), then ``--steps`` steps
     (default 1000) are timed with time.perf_counter, ``--repeats`` times (default 3),
     alternating configurations between repeats. The horizon is set so no episode
@@ -53,59 +53,41 @@ CAMERA = "robot0_eye_in_hand"
 CAM_H, CAM_W = 144, 256
 
 
-def cheap_quality_xml(xml: str) -> str:
-    """MJCF processor: <visual><quality offsamples="0" shadowsize="0"/></visual>.
-
-    offsamples=0 disables multisampling of the offscreen framebuffer, shadowsize=0
-    allocates no shadow map. Both are read when the MjrContext is created, so they
-    must be in the compiled model before robosuite builds its render context.
-    """
-    root = ET.fromstring(xml)
-    visual = root.find("visual")
-    if visual is None:
-        visual = ET.SubElement(root, "visual")
-    quality = visual.find("quality")
-    if quality is None:
-        quality = ET.SubElement(visual, "quality")
-    quality.set("offsamples", "0")
-    quality.set("shadowsize", "0")
-    return ET.tostring(root, encoding="unicode")
-
-
 def apply_cheap_gl(env) -> dict:
     """Make robosuite's offscreen rendering cheap; returns the settings in force.
 
     robosuite 1.5 has no constructor option for GL quality. Its base MJCF
     (robosuite/models/assets/base.xml) leaves <visual><quality> at MuJoCo's defaults
-    (offsamples=4, shadowsize=4096), and its MjRenderContext
-    (robosuite/utils/binding_utils.py) builds an MjrContext from the model plus an
-    MjvScene with MuJoCo's default scene flags (shadows and reflections on).
-    With hard_reset=True (the default) every env.reset() recompiles the model and
-    rebuilds the render context, so:
-      1. model.vis.quality is changed through env.set_xml_processor (the public hook
-         applied in _initialize_sim on each hard reset) and takes effect at the
-         next reset, when the new MjrContext is created from the processed model;
-      2. the scene flags live on the render context's MjvScene
-         (sim._render_context_offscreen.scn.flags) and are re-applied after that
-         reset; robosuite's render() only toggles the segmentation flags, and
-         mjv_updateScene does not reset the flags, so they stay off until the next
-         reset.
-    Call this once after env creation, before warm-up; do not reset afterwards.
+    (offsamples=4 -> 4x MSAA offscreen buffer, shadowsize=4096 -> shadow map), and
+    its MjRenderContext (robosuite/utils/binding_utils.py) builds an MjrContext from
+    the model plus an MjvScene with MuJoCo's default flags (shadows and reflections
+    on). So, after env creation:
+      1. set model.vis.quality.offsamples = 0 and shadowsize = 0 on the live model;
+         both are read only when an MjrContext is created, so the render context's
+         MjrContext is then rebuilt (free + _set_mujoco_context_and_buffers, exactly
+         what robosuite's own MjRenderContext.update_offscreen_size does);
+      2. clear mjRND_SHADOW and mjRND_REFLECTION in the render context's
+         MjvScene.flags; robosuite's render() only toggles the segmentation flags and
+         mjv_updateScene leaves the flags alone, so they stay off.
+    Both live on the current MjSim / render context, which a *hard* reset throws
+    away, hence the envs are made with hard_reset=False (reset() then only calls
+    sim.reset(); the per-step cost is unchanged) and are never reset during timing.
 
-    robosuite 1.5.2 pitfall (found while writing this): a hard reset creates a new EGL
-    context, and when the garbage collector later frees the old render context,
-    EGLGLContext.free() calls eglReleaseThread(), which leaves *no* context current.
-    MuJoCo's mjr_render then silently draws nothing and read_pixels returns the
-    uninitialised np.empty buffer: camera obs become garbage and "rendering" costs
-    ~0.1 ms. So: collect the old context now, re-make the new one current, and
-    check it is still current after timing (``egl_context_is_current``).
+    Why not an XML processor + hard reset: in robosuite 1.5.2 a hard reset creates a
+    second EGL context, and when the garbage collector later frees the old render
+    context, its __del__ frees the old MjrContext while the *new* GL context is
+    current (deleting the new context's framebuffer objects, which have the same
+    ids) and EGLGLContext.free() calls eglReleaseThread(). MuJoCo then silently draws
+    nothing and read_pixels returns the uninitialised np.empty buffer: camera obs are
+    garbage and "rendering" costs ~0.1 ms instead of ~14 ms (observed here).
+    ``check_rendering`` guards against that.
     """
-    env.set_xml_processor(cheap_quality_xml)
-    env.reset()  # hard reset -> model recompiled with the processor, new MjrContext
-    gc.collect()  # free the previous render context (and its eglReleaseThread) now
     ctx = env.sim._render_context_offscreen
     ctx.gl_ctx.make_current()
-    assert egl_context_is_current(env)
+    env.sim.model.vis.quality.offsamples = 0
+    env.sim.model.vis.quality.shadowsize = 0
+    ctx.con.free()
+    ctx._set_mujoco_context_and_buffers()
     ctx.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
     ctx.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
     settings = {
@@ -127,15 +109,29 @@ def apply_cheap_gl(env) -> dict:
     return settings
 
 
-def egl_context_is_current(env) -> bool:
-    """True if the env's offscreen EGL context is the thread's current GL context."""
-    if os.environ["MUJOCO_GL"] != "egl":
-        return True  # only the EGL backend is checked
-    from OpenGL import EGL
+def check_rendering(env) -> dict:
+    """Fail unless the eye-in-hand camera really renders (see apply_cheap_gl).
 
-    cur = EGL.eglGetCurrentContext()
-    own = env.sim._render_context_offscreen.gl_ctx._context
-    return bool(cur) and bool(own) and cur.address == own.address
+    Renders the current state twice: a real render is deterministic, has depth
+    buffer values in [0, 1] that are not all equal, and a non-constant image;
+    the uninitialised buffers returned when nothing is drawn fail this.
+    """
+    gc.collect()  # make any pending render-context finaliser run now, not mid-timing
+    frames = [env.sim.render(camera_name=CAMERA, width=CAM_W, height=CAM_H, depth=True) for _ in range(2)]
+    (rgb1, d1), (rgb2, d2) = frames
+    ok = bool(
+        np.array_equal(rgb1, rgb2)
+        and np.array_equal(d1, d2)
+        and np.all(np.isfinite(d1))
+        and d1.min() >= 0.0
+        and d1.max() <= 1.0
+        and d1.std() > 0
+        and rgb1.std() > 0
+    )
+    stats = {"ok": ok, "rgb_mean": float(rgb1.mean()), "depth_min": float(d1.min()), "depth_max": float(d1.max())}
+    if not ok:
+        raise RuntimeError(f"eye-in-hand camera is not rendering: {stats}")
+    return stats
 
 
 def make_env(camera: bool, horizon: int):
@@ -144,6 +140,7 @@ def make_env(camera: bool, horizon: int):
         robots="Panda",
         control_freq=20,
         horizon=horizon,
+        hard_reset=False,  # keep one MjSim / render context (see apply_cheap_gl)
         has_renderer=False,
     )
     if camera:
@@ -197,13 +194,12 @@ def main(argv=None) -> None:
     with contextlib.redirect_stdout(sys.stderr):
         for name, camera in (("no_camera", False), ("camera", True)):
             env = make_env(camera, horizon)
-            gl = apply_cheap_gl(env) if camera else None  # includes the one reset
-            if not camera:
-                env.reset()
-            obs = env._get_observations(force_update=True)
+            gl = apply_cheap_gl(env) if camera else None
+            obs = env.reset()  # soft reset (hard_reset=False): keeps the settings above
             info[name] = describe(env, obs)
             if gl is not None:
                 info[name]["gl"] = gl
+                info[name]["render_check_before"] = check_rendering(env)
             low, high = env.action_spec
             actions[name] = rng.uniform(low, high, size=(args.warmup + args.steps * args.repeats, low.shape[0]))
             for a in actions[name][: args.warmup]:
@@ -217,9 +213,7 @@ def main(argv=None) -> None:
                 rates[name].append(time_steps(env, actions[name][lo : lo + args.steps]))
                 print(f"[robosuite_door] repeat {r}: {name} {rates[name][-1]:.1f} steps/s", file=sys.stderr)
         # the camera numbers are only meaningful if MuJoCo really rendered throughout
-        info["camera"]["egl_context_current_after_timing"] = egl_context_is_current(envs["camera"])
-        if not info["camera"]["egl_context_current_after_timing"]:
-            raise RuntimeError("EGL context was released during timing; camera frames were not rendered")
+        info["camera"]["render_check_after"] = check_rendering(envs["camera"])
         for env in envs.values():
             env.close()
 

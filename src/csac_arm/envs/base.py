@@ -30,6 +30,7 @@ from gymnasium import spaces
 from ..common.config import RewardScales, TaskConfig
 from . import kinematics, robot
 from .objects import PART_CLASSES, ArticulatedObject, draw_instance, make_object
+from .camera import PartCamera
 from .scene import Scene, compile_scene
 
 OBS_MODES = ("proprio", "state", "rgbd")
@@ -37,7 +38,6 @@ CONTROL_MODES = ("joint_delta", "ee_delta")
 DEPTH_FAR = 10.0  # depth beyond this (background) is clipped (m)
 _SCENE_CACHE = 32  # compiled scenes kept per env
 _RENDER_CACHE = 4  # GL renderers kept per env (each holds a context: ~100 ms to make)
-_GEOM_TYPE = int(mujoco.mjtObj.mjOBJ_GEOM)
 
 
 class ArmTaskEnv(gym.Env):
@@ -74,7 +74,7 @@ class ArmTaskEnv(gym.Env):
         self._instance_ids = list(instance_ids) if instance_ids is not None else None
         self.limits = robot.joint_limits()
         self._scenes: OrderedDict[str, tuple[Scene, mujoco.MjData]] = OrderedDict()
-        self._renderers: OrderedDict[tuple[str, int, int], mujoco.Renderer] = OrderedDict()
+        self._renderers: OrderedDict[tuple[str, str], PartCamera | mujoco.Renderer] = OrderedDict()
         self.scene: Scene | None = None
         self.data: mujoco.MjData | None = None
 
@@ -334,36 +334,22 @@ class ArmTaskEnv(gym.Env):
         return np.concatenate([self.target_point(), quat, d.xaxis[sc.obj_joint], d.xanchor[sc.obj_joint],
                                [q, self._compute_progress(), self._q_goal]])
 
-    def _renderer(self, height: int, width: int) -> mujoco.Renderer:
-        key = (self.scene.obj.name, height, width)
-        if key in self._renderers:
-            self._renderers.move_to_end(key)
-            return self._renderers[key]
-        r = mujoco.Renderer(self.scene.model, height, width)
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
-        self._renderers[key] = r
+    def _cache_renderer(self, key, renderer) -> None:
+        self._renderers[key] = renderer
         while len(self._renderers) > _RENDER_CACHE:
             self._renderers.popitem(last=False)[1].close()
-        return r
 
     def render_hand_camera(self) -> dict[str, np.ndarray]:
         """The hand camera's rgb (H, W, 3) uint8, depth (H, W) float32 m, seg (H, W) int16."""
-        sc, d = self.scene, self.data
-        r = self._renderer(self.cfg.image_height, self.cfg.image_width)
-        r.update_scene(d, camera=sc.hand_camera)
-        rgb = r.render().copy()
-        r.enable_depth_rendering()
-        depth = np.clip(r.render(), 0.0, DEPTH_FAR).astype(np.float32)
-        r.disable_depth_rendering()
-        r.enable_segmentation_rendering()
-        ids = r.render()
-        r.disable_segmentation_rendering()
-        geom = (ids[..., 1] == _GEOM_TYPE) & (ids[..., 0] >= 0)
-        seg = np.full(ids.shape[:2], len(PART_CLASSES) - 1, dtype=np.int16)
-        seg[geom] = sc.geom_part[ids[..., 0][geom]]
-        return {"rgb": rgb, "depth": depth, "seg": seg}
+        key = (self.scene.obj.name, "hand")
+        cam = self._renderers.get(key)
+        if cam is None:
+            cam = PartCamera(self.scene.model, self.cfg.image_height, self.cfg.image_width, self.scene.geom_part,
+                             other=len(PART_CLASSES) - 1)
+            self._cache_renderer(key, cam)
+        self._renderers.move_to_end(key)
+        rgb, depth, seg = cam.render(self.data, self.scene.hand_camera)
+        return {"rgb": rgb, "depth": np.clip(depth, 0.0, DEPTH_FAR), "seg": seg}
 
     def camera_intrinsics(self) -> np.ndarray:
         """Pinhole intrinsics K (3, 3) of the hand camera in pixels."""
@@ -374,7 +360,14 @@ class ArmTaskEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array" or self.scene is None:
             return None
-        r = self._renderer(self.cfg.render_height, self.cfg.render_width)
+        key = (self.scene.obj.name, "scene")
+        r = self._renderers.get(key)
+        if r is None:
+            r = mujoco.Renderer(self.scene.model, self.cfg.render_height, self.cfg.render_width)
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            self._cache_renderer(key, r)
+        self._renderers.move_to_end(key)
         r.update_scene(self.data, camera=self.scene.scene_camera)
         return r.render().copy()
 

@@ -25,6 +25,8 @@ PREGRASP_DIST = 0.10  # m
 MIN_WRIST_REACH = 0.44  # m: joint6 at least this far from the shoulder (joint4 limit: 0.41)
 PITCHES = np.radians(np.arange(0, 65, 5))
 APPROACH_GRIP = 0.0  # gripper action while approaching: 70 mm open, clear of the face
+CLOSE_RAMP = 3  # steps over which the finger target goes from open to closed
+DLS_DAMPING = 0.25
 
 
 def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -156,7 +158,7 @@ class ScriptedOracle:
         mujoco.mj_comPos(sc.model, s)
         qpos = d.qpos[sc.arm_qpos]
         pull = None if rest is None else self.rest_gain * (rest - qpos)
-        dq = kinematics.dls_step(sc.model, s, sc.tcp_site, sc.arm_dof, pos_err, rot_err, cfg.ik_damping, pull)
+        dq = kinematics.dls_step(sc.model, s, sc.tcp_site, sc.arm_dof, pos_err, rot_err, DLS_DAMPING, pull)
         peak = np.max(np.abs(dq)) / cfg.max_joint_delta
         dq = dq / peak if peak > 1.0 else dq
         a = (qpos + dq - env.joint_targets) / cfg.max_joint_delta
@@ -167,6 +169,12 @@ class ScriptedOracle:
         pe = float(np.linalg.norm(pos - d.site_xpos[sc.tcp_site]))
         re = float(np.linalg.norm(kinematics.orientation_error(rot, d.site_xmat[sc.tcp_site].reshape(3, 3))))
         return pe, re
+
+    def _close_grip(self) -> float:
+        # Ramp the finger target: a full-force snap moves the pads so fast (metres per
+        # second) that they tunnel through a thin bar or rim instead of squeezing it.
+        frac = min(1.0, self._count / CLOSE_RAMP)
+        return APPROACH_GRIP + frac * (1.0 - APPROACH_GRIP)
 
     def act(self, obs=None) -> np.ndarray:
         env, sc = self.env, self.env.scene
@@ -187,7 +195,7 @@ class ScriptedOracle:
             if self._count >= self.close_steps:
                 self.phase = "operate"
             pos, rot = self._grasp_pose(0.0)
-            return self._action_to(pos, rot, 1.0, rest=self._q_grasp)
+            return self._action_to(pos, rot, self._close_grip(), rest=self._q_grasp)
         q = float(env.data.qpos[sc.obj_qpos])
         q_ref, q_goal = env.goal
         goal = q_ref + self.goal_margin * (q_goal - q_ref)

@@ -37,7 +37,9 @@ _INERTIALS = (
 )
 # Capsule radius of each link's geometry (m): a little slimmer than the real covers.
 _LINK_RADIUS = (0.065, 0.06, 0.055, 0.05, 0.045, 0.045, 0.04)
-# Position-gain of each joint's PD servo (N m / rad). Damping comes from dampratio=1.
+# Position gain of each joint's PD servo (N m / rad). Damping: dampratio 2, because MuJoCo
+# sets kv from the inertia at qpos0 (arm upright), which underestimates it in working poses;
+# with 2 a 0.05 rad target step overshoots by less than 15 % (tests/test_robot.py).
 _KP = (2500.0, 2500.0, 1500.0, 1500.0, 600.0, 600.0, 300.0)
 
 BASE_HEIGHT = 0.025  # arm base above the table anchor (m)
@@ -113,7 +115,7 @@ def add_robot(spec: mujoco.MjSpec, parent: mujoco.MjsBody | None = None) -> None
                       contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, density=0)
         act = spec.add_actuator(name=f"robot/{ARM_JOINTS[i]}_servo", target=f"robot/{ARM_JOINTS[i]}",
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
-        act.set_to_position(kp=_KP[i], dampratio=1.0)
+        act.set_to_position(kp=_KP[i], dampratio=2.0)
         act.ctrlrange = [lo, hi]
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange = [-effort, effort]

@@ -14,6 +14,16 @@ from .objects import PART_ID, ArticulatedObject
 
 OBJECT_PREFIX = "object/"
 TABLE_SIZE = (0.9, 0.9, 0.4)  # half sizes (m); the top is the world anchor z = 0
+SCENE_CAMERA_POS = (0.1, -1.75, 1.25)  # third-person view from the robot's right front
+SCENE_CAMERA_TARGET = (0.55, 0.0, 0.3)
+
+
+def look_at_xyaxes(pos: np.ndarray, target: np.ndarray) -> list[float]:
+    """MuJoCo camera xyaxes looking from ``pos`` at ``target`` with world z up."""
+    forward = (target - pos) / np.linalg.norm(target - pos)
+    x = np.cross(forward, [0.0, 0.0, 1.0])
+    x /= np.linalg.norm(x)
+    return [*x, *np.cross(x, forward)]
 
 
 def build_spec(obj: ArticulatedObject, cfg: TaskConfig) -> mujoco.MjSpec:
@@ -32,6 +42,8 @@ def build_spec(obj: ArticulatedObject, cfg: TaskConfig) -> mujoco.MjSpec:
     spec.visual.global_.offwidth = max(cfg.render_width, cfg.image_width)
     spec.visual.global_.offheight = max(cfg.render_height, cfg.image_height)
     spec.stat.extent = 2.0
+    spec.visual.headlight.ambient = [0.25, 0.25, 0.25]
+    spec.visual.headlight.diffuse = [0.4, 0.4, 0.4]
 
     world = spec.worldbody
     world.add_light(name="light_key", pos=[0.3, -0.6, 2.0], dir=[0, 0.3, -1], diffuse=[0.7, 0.7, 0.7],
@@ -43,8 +55,8 @@ def build_spec(obj: ArticulatedObject, cfg: TaskConfig) -> mujoco.MjSpec:
                    contype=robot.WORLD_CONTYPE, conaffinity=robot.WORLD_CONAFFINITY)
     world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[4, 4, 0.1],
                    pos=[0, 0, -2 * TABLE_SIZE[2]], rgba=[0.3, 0.32, 0.35, 1], contype=0, conaffinity=0)
-    world.add_camera(name="scene_camera", pos=[0.35, -1.55, 0.95], xyaxes=[0.98, 0.2, 0, -0.08, 0.4, 0.91],
-                     fovy=50)
+    world.add_camera(name="scene_camera", pos=list(SCENE_CAMERA_POS), fovy=45,
+                     xyaxes=look_at_xyaxes(np.array(SCENE_CAMERA_POS), np.array(SCENE_CAMERA_TARGET)))
     robot.add_robot(spec)
     frame = world.add_frame(name="object_frame")
     spec.attach(obj.spec.copy(), prefix=OBJECT_PREFIX, frame=frame)

@@ -64,8 +64,6 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     roots = list(spec.worldbody.bodies)
     if len(roots) != 1:
         raise ValueError(f"custom object: {mjcf} worldbody must hold exactly one body, found {len(roots)}")
-    if roots[0].name != "root":
-        roots[0].name = "root"
 
     joint = spec.joint(desc["joint"]) if desc["joint"] else None
     if joint is None:
@@ -89,6 +87,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     stray = sorted(set(desc["parts"]) - names)
     if stray:
         raise ValueError(f"custom object: part map names {stray} are neither bodies nor geoms of {mjcf}")
+    roots[0].name = "root"  # the scene places the object by this name
     grasp = desc.get("grasp_site")
     if grasp is not None and spec.site(grasp) is None:
         raise ValueError(f"custom object: grasp_site {grasp!r} not found in {mjcf}")

@@ -1,0 +1,35 @@
+import json
+
+import imageio.v2 as imageio
+import pytest
+
+from csac_arm.cli import main
+
+
+@pytest.mark.slow
+def test_oracle_command_writes_video_and_metrics(tmp_path, capsys):
+    video, metrics = tmp_path / "valve.mp4", tmp_path / "valve.json"
+    assert main(["oracle", "--task", "turn-valve", "--episodes", "2", "--video", str(video),
+                 "--video-episodes", "1", "--json", str(metrics)]) == 0
+    out = capsys.readouterr().out
+    assert "| turn-valve | 2 |" in out and "success" in out
+    res = json.loads(metrics.read_text())
+    assert res["episodes"] == 2 and len(res["rows"]) == 2 and 0 <= res["success_rate"] <= 1
+    frames = imageio.mimread(video)
+    assert len(frames) == res["rows"][0]["steps"]
+    assert frames[0].shape == (240, 320 + 256, 3)
+
+
+@pytest.mark.slow
+def test_demo_writes_all_outputs(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0
+    for name in ("open-door.mp4", "open-drawer.mp4", "turn-valve.mp4", "demo_metrics.json", "demo_table.md"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "open-drawer" in capsys.readouterr().out
+
+
+def test_cli_reports_bad_input(capsys):
+    with pytest.raises(SystemExit):
+        main(["oracle", "--task", "open-window"])
+    assert main(["oracle", "--task", "open-door", "--episodes", "0"]) == 2
+    assert "episodes must be positive" in capsys.readouterr().err

@@ -1,0 +1,25 @@
+"""The scripted oracle solves held-out instances (the tasks are solvable)."""
+
+import pytest
+
+from csac_arm import make_env
+from csac_arm.envs.oracle import run_oracle_episode
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("task, need", [("open-door", 4), ("open-drawer", 4), ("turn-valve", 3)])
+def test_oracle_solves_heldout_instances(task, need):
+    env = make_env(task, split="test")
+    results = [run_oracle_episode(env, seed=100 + s) for s in range(5)]
+    assert sum(r["success"] for r in results) >= need, [(r["object"], r["phase"], r["progress"]) for r in results]
+    for r in results:
+        assert r["physics_error"] is None
+        if r["success"]:
+            assert r["steps_to_success"] <= 100 and r["energy"] > 0
+
+
+def test_oracle_in_ee_delta_mode():
+    env = make_env("open-drawer", split="test", control_mode="ee_delta")
+    results = [run_oracle_episode(env, seed=200 + s) for s in range(4)]
+    assert sum(r["success"] for r in results) >= 2, [(r["object"], r["phase"], r["progress"]) for r in results]
