@@ -52,6 +52,42 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_make_data(args) -> int:
+    from .perception.data import make_data
+
+    for split, n in (("val", args.val), ("train", args.train)):
+        paths = make_data(args.out, split, n, shard_size=args.shard_size, seed=args.seed)
+        print(f"{split}: {len(paths)} shards in {Path(args.out) / split}")
+    return 0
+
+
+def cmd_train_seg(args) -> int:
+    from .perception.segmenter import SegmenterConfig
+    from .perception.train_seg import SegTrainConfig, train_segmenter
+
+    seg = SegmenterConfig(width=args.width, in_channels=4 if args.rgbd else 3, decoder_channels=args.decoder_channels)
+    res = train_segmenter(args.data, args.out, seg, SegTrainConfig(epochs=args.epochs, batch_size=args.batch_size,
+                                                                   lr=args.lr, seed=args.seed))
+    last = res["history"][-1] if res["history"] else {}
+    print(f"checkpoint {res['checkpoint']}: {len(res['history'])} epochs, last loss {last.get('loss', float('nan')):.4f}")
+    return 0
+
+
+def cmd_eval_seg(args) -> int:
+    from .envs.objects import PART_CLASSES
+    from .perception.train_seg import DEFAULT_WEIGHTS, evaluate_segmenter
+
+    res = evaluate_segmenter(args.weights or DEFAULT_WEIGHTS, args.data, args.out)
+    print(f"held-out frames: {res['frames']}")
+    print("| metric | overall (micro) | " + " | ".join(PART_CLASSES) + " |")
+    print("|---|---|" + "---|" * len(PART_CLASSES))
+    for key, overall in (("iou", res["micro_iou"]), ("f1", res["micro_f1"])):
+        per = " | ".join(f"{res['per_class'][c][key]:.3f}" for c in PART_CLASSES)
+        print(f"| {'mIoU' if key == 'iou' else 'mF1'} | {overall:.3f} | {per} |")
+    print(f"wrote {args.out}/seg_metrics.json, seg_confusion.png, seg_predictions.png")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="csac-arm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -71,6 +107,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=5, help="episodes per task")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_demo)
+
+    perception = sub.add_parser("perception", help="segmentation data, training and evaluation")
+    psub = perception.add_subparsers(dest="perception_command", required=True)
+    p = psub.add_parser("make-data", help="render synthetic RGB-D frames with part masks (resumable shards)")
+    p.add_argument("--out", default="data/seg")
+    p.add_argument("--train", type=int, default=6000, help="training frames")
+    p.add_argument("--val", type=int, default=600, help="held-out validation frames")
+    p.add_argument("--shard-size", type=int, default=200)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_make_data)
+    p = psub.add_parser("train-seg", help="train the segmenter on CPU (resumes from --out)")
+    p.add_argument("--data", default="data/seg")
+    p.add_argument("--out", default="runs/seg/segmenter.pt")
+    p.add_argument("--epochs", type=int, default=15)
+    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--lr", type=float, default=3e-3)
+    p.add_argument("--width", type=float, default=0.35, help="MobileNetV2 width multiplier")
+    p.add_argument("--decoder-channels", type=int, default=24)
+    p.add_argument("--rgbd", action="store_true", help="RGB-D input instead of RGB")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_train_seg)
+    p = psub.add_parser("eval-seg", help="per-class IoU/F1 (micro), confusion matrix and predictions on held-out frames")
+    p.add_argument("--weights", default=None, help="checkpoint (default: the shipped weights)")
+    p.add_argument("--data", default="data/seg")
+    p.add_argument("--out", default="out/seg")
+    p.set_defaults(func=cmd_eval_seg)
     return parser
 
 

@@ -1,16 +1,21 @@
 """Scripted oracle: solves the tasks from the privileged state.
 
 It proves that every task is solvable and gives reference energy and steps. Phases:
-  pregrasp   tool 10 cm in front of the grasp site, aligned with it, gripper open
-  approach   tool onto the grasp site
-  close      close the gripper for a few steps
-  operate    move the tool along the joint's arc (revolute) or axis (prismatic):
-             each step the tool's target is its current pose moved by the joint
-             motion of ``lead`` beyond the current joint position
+  pregrasp   joint-space move to a planned configuration with the tool a few cm in
+             front of the grasp site, aligned with it, gripper open
+  approach   tool onto the grasp site along its approach axis
+  close      ramp the gripper closed while holding the tool on the site
+  operate    move the tool along the joint's arc (revolute) or axis (prismatic): each
+             step an IK solution for the tool pose carried ``lead`` ahead of the current
+             joint position (nudged back onto the grasp site), near a planned path
   hold       past the goal: keep still until the part is static
-The grasp frame may be pitched downwards about one of its symmetry axes so that the
-wrist stays reachable for this arm's long tool (joint6 to TCP is 0.49 m).
-It acts through the env's own action space (joint_delta or ee_delta).
+If the pads lose the part during operate the oracle re-plans from the current state and
+grasps again. The plan picks a grasp frame (pitched downwards about one of its symmetry
+axes so that the wrist stays reachable for this arm's long tool: joint6 to TCP is
+0.49 m; knobs may also be gripped across the other diameter) whose pregrasp, grasp and
+whole operating path have IK solutions inside the joint limits and whose pregrasp move
+and grasp do not touch the scene. It acts through the env's own action space
+(joint_delta or ee_delta).
 """
 
 from __future__ import annotations
@@ -21,12 +26,18 @@ import numpy as np
 from . import kinematics, robot
 from .base import ArmTaskEnv
 
-PREGRASP_DIST = 0.10  # m
-MIN_WRIST_REACH = 0.44  # m: joint6 at least this far from the shoulder (joint4 limit: 0.41)
+PREGRASP_DIST = 0.07  # m in front of the grasp site
+PREGRASP_TOL = 0.03  # rad: pregrasp configuration reached
+APPROACH_STEP = 0.025  # m per step along the approach axis: slow enough not to push the part
 PITCHES = np.radians(np.arange(0, 65, 5))
 APPROACH_GRIP = 0.0  # gripper action while approaching: 70 mm open, clear of the face
 CLOSE_RAMP = 3  # steps over which the finger target goes from open to closed
-DLS_DAMPING = 0.25
+PATH_POINTS = 8  # IK waypoints planned along the part's motion
+VALVE_PLAN_FRACTION = 0.7  # valves succeed past half the turn: plan a bit beyond that
+SITE_BLEND = 0.3  # per step, how much of the hand's drift off the grasp site to correct
+MAX_REGRASPS = 2
+IK_REST_GAIN = 0.3  # null-space pull of the IK towards its seed (or rest posture)
+LOST_STEPS = 2  # steps without a pad on the part before the grasp counts as lost
 
 
 def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -40,7 +51,7 @@ def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
 class ScriptedOracle:
     """Call ``reset(env)`` after each env reset, then ``act()`` each step."""
 
-    def __init__(self, lead: float | None = None, close_steps: int = 5, goal_margin: float = 1.0,
+    def __init__(self, lead: float | None = None, close_steps: int = 4, goal_margin: float = 1.0,
                  rest_gain: float = 0.05, hold_at: float = 0.96):
         self.lead = lead
         self.close_steps = close_steps
@@ -55,15 +66,26 @@ class ScriptedOracle:
         if env.scene.grasp_site < 0:
             raise ValueError(f"object {env.scene.obj.name!r} has no grasp site: the oracle cannot plan a grasp")
         self.env = env
-        self.phase, self._count = "pregrasp", 0
-        self._scratch = mujoco.MjData(env.scene.model)
-        self._flip = None
+        model = env.scene.model
+        self._scratch = mujoco.MjData(model)
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(model.ngeom)]
+        self._robot_geom = np.array([n.startswith("robot/") for n in names])
+        self._regrasps = 0
+        self._start()
+
+    def _start(self) -> None:
+        """Plan a grasp from the current state and go for it."""
+        self.phase, self._count, self._lost = "pregrasp", 0, 0
         self._plan()
 
     # ------------------------------------------------------------------ geometry
     def _site_frame(self) -> tuple[np.ndarray, np.ndarray]:
         sc, d = self.env.scene, self.env.data
         return d.site_xpos[sc.grasp_site].copy(), d.site_xmat[sc.grasp_site].reshape(3, 3).copy()
+
+    def _tool_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        sc, d = self.env.scene, self.env.data
+        return d.site_xpos[sc.tcp_site].copy(), d.site_xmat[sc.tcp_site].reshape(3, 3).copy()
 
     def _pitch_rotation(self, rot: np.ndarray, pitch: float) -> np.ndarray:
         """``rot`` turned by ``pitch`` about its more horizontal x or y axis, so that the
@@ -75,41 +97,10 @@ class ScriptedOracle:
             turned = axis_rotation(axis, -pitch) @ rot
         return turned
 
-    def _ik(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray) -> tuple[np.ndarray, bool]:
-        env, sc, s = self.env, self.env.scene, self._scratch
-        s.qpos[:] = env.data.qpos
-        s.qpos[sc.arm_qpos] = seed
-        lim = env.limits
-        q, pe, re = kinematics.solve_ik(sc.model, s, sc.tcp_site, sc.arm_qpos, sc.arm_dof, pos, rot, lim.lower,
-                                        lim.upper, iters=150, damping=0.03, rest=seed, rest_gain=0.02)
-        margin = np.minimum(q - lim.lower, lim.upper - q)[:6].min()
-        return q, bool(pe < 3e-3 and re < 0.03 and margin > 0.05)
-
-    def _plan(self) -> None:
-        """Pick the smallest pitch for which the pregrasp, grasp and final tool poses all
-        have IK solutions inside the joint limits; keep their joint configurations."""
-        env = self.env
-        q_ref, q_goal = env.goal
-        q_now = float(env.data.qpos[env.scene.obj_qpos])
-        seed = env.data.qpos[env.scene.arm_qpos].copy()
-        self._pitch, self._q_pre, self._q_grasp = float(PITCHES[0]), seed, seed
-        for pitch in PITCHES:
-            self._pitch, self._flip = float(pitch), None
-            pre = self._grasp_pose(PREGRASP_DIST)
-            q_pre, ok1 = self._ik(*pre, seed)
-            if not ok1:
-                continue
-            grasp = self._grasp_pose(0.0)
-            q_grasp, ok2 = self._ik(*grasp, q_pre)
-            final = self._moved_pose(*grasp, q_goal - q_now)
-            _, ok3 = self._ik(*final, q_grasp)
-            if ok2 and ok3:
-                self._q_pre, self._q_grasp = q_pre, q_grasp
-                return
-        self._pitch, self._flip = float(PITCHES[len(PITCHES) // 2]), None  # nothing fits: try a middle pitch
-
     def _grasp_pose(self, back: float) -> tuple[np.ndarray, np.ndarray]:
         pos, rot = self._site_frame()
+        if self._roll:  # a knob is round: the fingers may close across either diameter
+            rot = rot @ np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
         rot = self._pitch_rotation(rot, self._pitch)
         if self._flip is None:  # the gripper is symmetric: pick the finger sign nearer the hand's
             tcp = self.env.data.site_xmat[self.env.scene.tcp_site].reshape(3, 3)
@@ -117,11 +108,6 @@ class ScriptedOracle:
         if self._flip:
             rot = rot @ np.diag([-1.0, -1.0, 1.0])
         return pos - back * rot[:, 2], rot
-
-    def _moved_tool_pose(self, delta: float) -> tuple[np.ndarray, np.ndarray]:
-        """The tool's current pose carried along by the joint moving by ``delta``."""
-        sc, d = self.env.scene, self.env.data
-        return self._moved_pose(d.site_xpos[sc.tcp_site].copy(), d.site_xmat[sc.tcp_site].reshape(3, 3).copy(), delta)
 
     def _moved_pose(self, pos: np.ndarray, rot: np.ndarray, delta: float) -> tuple[np.ndarray, np.ndarray]:
         """A pose rigidly carried along by the operated joint moving by ``delta``."""
@@ -132,8 +118,104 @@ class ScriptedOracle:
         turn = axis_rotation(axis, delta)
         return anchor + turn @ (pos - anchor), turn @ rot
 
+    # ------------------------------------------------------------------ planning
+    def _ik(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray, rest: np.ndarray | None = None,
+            iters: int = 150) -> tuple[np.ndarray, bool]:
+        env, sc, s = self.env, self.env.scene, self._scratch
+        s.qpos[:] = env.data.qpos
+        s.qpos[sc.arm_qpos] = seed
+        lim = env.limits
+        q, pe, re = kinematics.solve_ik(sc.model, s, sc.tcp_site, sc.arm_qpos, sc.arm_dof, pos, rot, lim.lower,
+                                        lim.upper, iters=iters, damping=0.03,
+                                        rest=seed if rest is None else rest, rest_gain=IK_REST_GAIN)
+        margin = np.minimum(q - lim.lower, lim.upper - q)[:6].min()
+        return q, bool(pe < 3e-3 and re < 0.03 and margin > 0.05)
+
+    def _collides(self, q: np.ndarray) -> bool:
+        """Whether the robot at arm configuration ``q`` (fingers open for the approach)
+        touches the scene."""
+        env, sc, s = self.env, self.env.scene, self._scratch
+        s.qpos[:] = env.data.qpos
+        s.qpos[sc.arm_qpos] = q
+        s.qpos[sc.finger_qpos] = robot.FINGER_TRAVEL * (1.0 - (APPROACH_GRIP + 1.0) / 2.0)
+        mujoco.mj_kinematics(sc.model, s)
+        mujoco.mj_collision(sc.model, s)
+        if s.ncon == 0:
+            return False
+        g = s.contact.geom[: s.ncon]
+        return bool((self._robot_geom[g[:, 0]] | self._robot_geom[g[:, 1]]).any())
+
+    def _sweep_collides(self, q0: np.ndarray, q1: np.ndarray, samples: int = 6) -> bool:
+        return any(self._collides(q0 + t * (q1 - q0)) for t in np.linspace(0.0, 1.0, samples + 1)[1:])
+
+    def _plan_path(self, q_grasp: np.ndarray) -> list[tuple[float, np.ndarray]] | None:
+        """IK solutions of the grasp pose carried along the part's motion, each seeded by
+        the previous one (one continuous branch), as (joint position, arm q) pairs."""
+        env, sc = self.env, self.env.scene
+        q_ref, q_goal = env.goal
+        q_now = float(env.data.qpos[sc.obj_qpos])
+        frac = VALVE_PLAN_FRACTION if sc.obj.relative_target else self.hold_at
+        q_end = q_ref + frac * (q_goal - q_ref)
+        grasp = self._grasp_pose(0.0)
+        path, q_arm = [(q_now, q_grasp)], q_grasp
+        for q_obj in np.linspace(q_now, q_end, PATH_POINTS + 1)[1:]:
+            q_arm, ok = self._ik(*self._moved_pose(*grasp, q_obj - q_now), q_arm)
+            if not ok:
+                return None
+            path.append((float(q_obj), q_arm))
+        return path
+
+    def _candidates(self):
+        """Grasp frames to try: (pitch, roll) pairs and both finger signs."""
+        knob = self.env.scene.obj.params.get("handle_type") == "knob"
+        for pitch in PITCHES:
+            for roll in (False, True) if knob else (False,):
+                for flip in (False, True):
+                    yield float(pitch), roll, flip
+
+    def _plan(self) -> None:
+        """Of the grasp frames whose pregrasp is reachable, take the one with the shortest
+        pregrasp move (the largest joint change: joints move at most 1 rad/s) for which the
+        grasp and the operating path are reachable too and the moves there are free."""
+        env = self.env
+        seed = env.data.qpos[env.scene.arm_qpos].copy()
+        pres = []
+        for pitch, roll, flip in self._candidates():
+            self._pitch, self._roll, self._flip = pitch, roll, flip
+            q_pre, ok = self._ik(*self._grasp_pose(PREGRASP_DIST), seed)
+            if ok:
+                pres.append((float(np.max(np.abs(q_pre - seed))), pitch, roll, flip, q_pre))
+        plan = fallback = None
+        for _, pitch, roll, flip, q_pre in sorted(pres, key=lambda c: c[0]):
+            self._pitch, self._roll, self._flip = pitch, roll, flip
+            q_grasp, ok = self._ik(*self._grasp_pose(0.0), q_pre)
+            path = self._plan_path(q_grasp) if ok else None
+            if path is None:
+                continue
+            candidate = (pitch, roll, flip, q_pre, q_grasp, path)
+            fallback = fallback or candidate
+            if not (self._collides(q_grasp) or self._sweep_collides(seed, q_pre)
+                    or self._sweep_collides(q_pre, q_grasp, 3)):
+                plan = candidate
+                break
+        plan = plan or fallback
+        if plan is None:  # nothing fits: try a middle pitch, following the carried pose
+            plan = (float(PITCHES[len(PITCHES) // 2]), False, False, seed, seed, None)
+        self._pitch, self._roll, self._flip, self._q_pre, self._q_grasp, self._path = plan
+
+    def _path_config(self, q_obj: float) -> np.ndarray:
+        """The planned arm configuration at joint position ``q_obj`` (interpolated)."""
+        if self._path is None:
+            return self.env.data.qpos[self.env.scene.arm_qpos].copy()
+        qs = np.array([p[0] for p in self._path])
+        arms = np.array([p[1] for p in self._path])
+        order = np.argsort(qs)
+        return np.array([np.interp(q_obj, qs[order], arms[order, j]) for j in range(arms.shape[1])])
+
     # ------------------------------------------------------------------ control
     def _joint_action(self, q_des: np.ndarray, grip: float) -> np.ndarray:
+        """Move the joint targets towards ``q_des``, all joints scaled together so the arm
+        follows the straight joint-space line (the one the plan checked for collisions)."""
         env = self.env
         if env.control_mode == "ee_delta":  # no joint-space moves there: go through the pose
             s, sc = self._scratch, env.scene
@@ -141,28 +223,28 @@ class ScriptedOracle:
             mujoco.mj_kinematics(sc.model, s)
             return self._action_to(s.site_xpos[sc.tcp_site].copy(), s.site_xmat[sc.tcp_site].reshape(3, 3).copy(), grip)
         a = (q_des - env.joint_targets) / env.cfg.max_joint_delta
-        return np.clip(np.concatenate([a, [grip]]), -1.0, 1.0)
+        a = a / max(1.0, float(np.max(np.abs(a))))
+        return np.concatenate([a, [grip]])
 
-    def _action_to(self, pos: np.ndarray, rot: np.ndarray, grip: float, rest: np.ndarray | None = None) -> np.ndarray:
+    def _action_to(self, pos: np.ndarray, rot: np.ndarray, grip: float) -> np.ndarray:
+        """ee_delta: the pose error as the action (the env's own IK step)."""
         env, sc = self.env, self.env.scene
-        d = env.data
+        d, cfg = env.data, env.cfg
         pos_err = pos - d.site_xpos[sc.tcp_site]
         rot_err = kinematics.orientation_error(rot, d.site_xmat[sc.tcp_site].reshape(3, 3))
-        cfg = env.cfg
-        if env.control_mode == "ee_delta":
-            a = np.concatenate([pos_err / cfg.ee_max_pos_delta, rot_err / cfg.ee_max_rot_delta, [grip]])
-            return np.clip(a, -1.0, 1.0)
-        s = self._scratch
-        s.qpos[:] = d.qpos
-        mujoco.mj_kinematics(sc.model, s)
-        mujoco.mj_comPos(sc.model, s)
-        qpos = d.qpos[sc.arm_qpos]
-        pull = None if rest is None else self.rest_gain * (rest - qpos)
-        dq = kinematics.dls_step(sc.model, s, sc.tcp_site, sc.arm_dof, pos_err, rot_err, DLS_DAMPING, pull)
-        peak = np.max(np.abs(dq)) / cfg.max_joint_delta
-        dq = dq / peak if peak > 1.0 else dq
-        a = (qpos + dq - env.joint_targets) / cfg.max_joint_delta
-        return np.clip(np.concatenate([a, [grip]]), -1.0, 1.0)
+        a = np.concatenate([pos_err / cfg.ee_max_pos_delta, rot_err / cfg.ee_max_rot_delta])
+        a = a / max(1.0, float(np.max(np.abs(a))))  # scaled as a whole: clipping would bend the path
+        return np.concatenate([a, [grip]])
+
+    def _track(self, pos: np.ndarray, rot: np.ndarray, grip: float, rest: np.ndarray) -> np.ndarray:
+        """Go to a tool pose through a short IK solve seeded by the current configuration and
+        pulled towards ``rest``: unlike one DLS step it neither stalls near the wrist's
+        singularity nor runs a joint into its limit."""
+        if self.env.control_mode == "ee_delta":
+            return self._action_to(pos, rot, grip)
+        q_now = self.env.data.qpos[self.env.scene.arm_qpos].copy()
+        q_des, _ = self._ik(pos, rot, q_now, rest=rest, iters=25)
+        return self._joint_action(q_des, grip)
 
     def _tool_error(self, pos: np.ndarray, rot: np.ndarray) -> tuple[float, float]:
         sc, d = self.env.scene, self.env.data
@@ -170,45 +252,85 @@ class ScriptedOracle:
         re = float(np.linalg.norm(kinematics.orientation_error(rot, d.site_xmat[sc.tcp_site].reshape(3, 3))))
         return pe, re
 
-    def _close_grip(self) -> float:
+    # ------------------------------------------------------------------ phases
+    def _pregrasp(self) -> np.ndarray | None:
+        qpos = self.env.data.qpos[self.env.scene.arm_qpos]
+        # Done once near the planned configuration or at the pose (in ee_delta the arm may
+        # reach it in another configuration: the wrist's null space).
+        pe, re = self._tool_error(*self._grasp_pose(PREGRASP_DIST))
+        if np.max(np.abs(qpos - self._q_pre)) < PREGRASP_TOL or (pe < 0.01 and re < 0.05):
+            self.phase = "approach"
+            return None
+        return self._joint_action(self._q_pre, -1.0 if self._regrasps else APPROACH_GRIP)
+
+    def _approach(self) -> np.ndarray:
+        site, rot = self._grasp_pose(0.0)
+        tcp, _ = self._tool_frame()
+        back = float(np.dot(site - tcp, rot[:, 2]))  # how far the tool still is behind the site
+        pos = site - max(0.0, back - APPROACH_STEP) * rot[:, 2]
+        if np.linalg.norm(site - tcp) < 0.006:
+            self.phase = "close"
+        return self._track(pos, rot, APPROACH_GRIP, self._q_grasp)
+
+    def _close(self) -> np.ndarray:
         # Ramp the finger target: a full-force snap moves the pads so fast (metres per
         # second) that they tunnel through a thin bar or rim instead of squeezing it.
+        self._count += 1
+        if self._count >= self.close_steps:
+            self.phase = "operate"
         frac = min(1.0, self._count / CLOSE_RAMP)
-        return APPROACH_GRIP + frac * (1.0 - APPROACH_GRIP)
+        pos, rot = self._grasp_pose(0.0)
+        return self._track(pos, rot, APPROACH_GRIP + frac * (1.0 - APPROACH_GRIP), self._q_grasp)
 
-    def act(self, obs=None) -> np.ndarray:
+    def _grasp_lost(self) -> bool:
+        self._lost = self._lost + 1 if self.env._pads_touching() == 0 else 0
+        return self._lost >= LOST_STEPS
+
+    def _operate(self) -> np.ndarray:
         env, sc = self.env, self.env.scene
-        if self.phase == "pregrasp":  # joint-space move to the planned configuration
-            qpos = env.data.qpos[sc.arm_qpos]
-            if np.max(np.abs(qpos - self._q_pre)) < 0.03:
-                self.phase = "approach"
-            else:
-                return self._joint_action(self._q_pre, APPROACH_GRIP)
-        if self.phase == "approach":
-            pos, rot = self._grasp_pose(0.0)
-            pe, _ = self._tool_error(pos, rot)
-            if pe < 0.008:
-                self.phase = "close"
-            return self._action_to(pos, rot, APPROACH_GRIP, rest=self._q_grasp)
-        if self.phase == "close":
-            self._count += 1
-            if self._count >= self.close_steps:
-                self.phase = "operate"
-            pos, rot = self._grasp_pose(0.0)
-            return self._action_to(pos, rot, self._close_grip(), rest=self._q_grasp)
         q = float(env.data.qpos[sc.obj_qpos])
         q_ref, q_goal = env.goal
         goal = q_ref + self.goal_margin * (q_goal - q_ref)
-        if self.phase == "operate" and (q - q_ref) / (q_goal - q_ref) >= self.hold_at:
-            self.phase = "hold"
-        if self.phase == "hold":
-            pos = env.data.site_xpos[sc.tcp_site].copy()
-            rot = env.data.site_xmat[sc.tcp_site].reshape(3, 3).copy()
-            return self._action_to(pos, rot, 1.0)
         lead = self.lead if self.lead is not None else (0.15 if sc.hinge else 0.04)
         delta = float(np.clip(goal - q, -lead, lead))
-        pos, rot = self._moved_tool_pose(delta)
-        return self._action_to(pos, rot, 1.0)
+        # The hand's pose carried along, pulled part of the way back onto the grasp site so
+        # that a slow drift off the handle does not add up over the pull.
+        pos, rot = self._moved_pose(*self._tool_frame(), delta)
+        site_pos, site_rot = self._moved_pose(*self._grasp_pose(0.0), delta)
+        pos = pos + SITE_BLEND * (site_pos - pos)
+        rot = axis_rotation_vec(SITE_BLEND * kinematics.orientation_error(site_rot, rot)) @ rot
+        return self._track(pos, rot, 1.0, self._path_config(q + delta))
+
+    def act(self, obs=None) -> np.ndarray:
+        env = self.env
+        if self.phase == "pregrasp":
+            a = self._pregrasp()
+            if a is not None:
+                return a
+        if self.phase == "approach":
+            return self._approach()
+        if self.phase == "close":
+            return self._close()
+        q_ref, q_goal = env.goal
+        progress = (float(env.data.qpos[env.scene.obj_qpos]) - q_ref) / (q_goal - q_ref)
+        if self.phase == "operate" and progress >= self.hold_at:
+            self.phase = "hold"
+        if self.phase == "hold":
+            pos, rot = self._tool_frame()
+            return self._track(pos, rot, 1.0, env.data.qpos[env.scene.arm_qpos].copy())
+        if self._grasp_lost() and self._regrasps < MAX_REGRASPS:
+            self._regrasps += 1
+            self._start()
+            return self.act(obs)
+        return self._operate()
+
+
+def axis_rotation_vec(vec: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (axis times angle)."""
+    angle = float(np.linalg.norm(vec))
+    if angle < 1e-12:
+        return np.eye(3)
+    return axis_rotation(vec / angle, angle)
 
 
 def run_oracle_episode(env, seed: int | None = None, options: dict | None = None, oracle: ScriptedOracle | None = None,

@@ -56,6 +56,7 @@ CAMERA_FOVY = 42.0
 
 # Collision groups: the robot (1) touches the world (2) but not itself.
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
+ROBOT_GROUP = 1  # geom group of the robot (the world is group 0): ray casts can skip the robot
 WORLD_CONTYPE, WORLD_CONAFFINITY = 2, 1
 
 # Home configuration, solved in the arm's x-z plane by the law of cosines: TCP at
@@ -97,7 +98,7 @@ def add_robot(spec: mujoco.MjSpec, parent: mujoco.MjsBody | None = None) -> None
     _set_inertial(body, _INERTIALS[0])
     body.add_geom(name="robot/base_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                   size=[0.08, 0.05, 0], pos=[0, 0, 0.05], rgba=[0.85, 0.85, 0.85, 1],
-                  contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY)
+                  contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, group=ROBOT_GROUP)
     for i, (offset, axis, lo, hi, _vel, effort) in enumerate(_JOINT_TABLE):
         body = body.add_body(name=f"robot/link{i + 1}", pos=[0, 0, offset])
         body.gravcomp = 1.0  # the real controller compensates gravity
@@ -112,7 +113,7 @@ def add_robot(spec: mujoco.MjSpec, parent: mujoco.MjsBody | None = None) -> None
         body.add_geom(name=f"robot/link{i + 1}_geom", type=cap,
                       fromto=[0, 0, start, 0, 0, max(length, 1e-3)], size=[_LINK_RADIUS[i], 0, 0],
                       rgba=[0.9, 0.9, 0.92, 1] if i % 2 == 0 else [0.3, 0.3, 0.35, 1],
-                      contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, density=0)
+                      contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, density=0, group=ROBOT_GROUP)
         act = spec.add_actuator(name=f"robot/{ARM_JOINTS[i]}_servo", target=f"robot/{ARM_JOINTS[i]}",
                                 trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=_KP[i], dampratio=2.0)
@@ -139,7 +140,7 @@ def _add_gripper(spec: mujoco.MjSpec, link7: mujoco.MjsBody) -> None:
     grip.gravcomp = 1.0
     grip.explicitinertial = True
     grip.mass, grip.ipos, grip.inertia = 0.8, [0, 0, 0.06], [0.002, 0.002, 0.001]
-    style = dict(contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, density=0)
+    style = dict(contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, density=0, group=ROBOT_GROUP)
     grip.add_geom(name="robot/palm_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                   size=[0.045, 0.055, 0], pos=[0, 0, 0.055], rgba=[0.15, 0.15, 0.15, 1], **style)
     grip.add_geom(name="robot/knuckle_geom", type=box, size=[0.085, 0.02, 0.012],

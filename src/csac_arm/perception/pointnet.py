@@ -1,0 +1,36 @@
+"""PointNet encoder (paper Table 2): shared MLP (64, 128, 256) -> max pool -> FC 256 -> 128."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class PointNet(nn.Module):
+    """points: (B, N, D) with D = 3 + C, mask: (B, N) bool/float (1 = real point) -> (B, 128).
+
+    The shared MLP acts on every point alike and max pooling is symmetric, so the
+    feature does not depend on the points' order. Masked points are left out of the
+    pool; a cloud with no real point gives the feature of an all-zero pool.
+    """
+
+    def __init__(self, in_dim: int, feature_dim: int = 128, widths=(64, 128, 256), fc: int = 256):
+        super().__init__()
+        layers, d = [], in_dim
+        for w in widths:
+            layers += [nn.Linear(d, w), nn.LayerNorm(w), nn.ReLU()]
+            d = w
+        self.shared = nn.Sequential(*layers)
+        self.head = nn.Sequential(nn.Linear(d, fc), nn.ReLU(), nn.Linear(fc, feature_dim))
+        self.in_dim, self.feature_dim = in_dim, feature_dim
+
+    def forward(self, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        if points.ndim != 3 or points.shape[-1] != self.in_dim:
+            raise ValueError(f"points must be (B, N, {self.in_dim}), got {tuple(points.shape)}")
+        h = self.shared(points)
+        if mask is not None:
+            h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
+            h = torch.nan_to_num(h.amax(dim=1), neginf=0.0)
+        else:
+            h = h.amax(dim=1)
+        return self.head(h)

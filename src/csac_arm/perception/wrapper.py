@@ -1,0 +1,97 @@
+"""The observation pipeline: rgbd frame -> part labels (+ uncertainty) -> lifted part
+points -> frame-consistent weighted samples in the tool frame (+ optional frozen
+PointNet feature), beside proprioception. Algorithm 1's perception lines."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from ..envs.base import ArmTaskEnv
+from ..envs.objects import PART_CLASSES
+from .lifting import from_world, lift, pixel_rays, to_world
+from .sampling import PartPointSampler, SamplerConfig
+from .uncertainty import UncertainSegmenter
+
+SEG_SOURCES = ("gt", "learned")
+POINT_RANGE = 5.0  # metres: bound of the points' coordinates in the observation space
+
+
+class PartPointCloudWrapper(gym.ObservationWrapper):
+    """Wraps a task env made with ``obs_mode='rgbd'``.
+
+    Observation: ``points`` (P * N_s, 3 + C) float32 (xyz in the tool frame, one-hot part),
+    ``part_present`` (P,), and the env's ``qpos``, ``gripper``, ``tcp_pose``; with an
+    ``encoder`` (a frozen PointNet), ``feature`` (128,) instead of the points.
+    ``seg_source``: 'gt' uses the simulator's masks (zero uncertainty); 'learned' runs the
+    segmenter with K-pass uncertainty.
+    """
+
+    def __init__(self, env: gym.Env, seg_source: str = "gt", sampler: SamplerConfig = SamplerConfig(),
+                 segmenter: UncertainSegmenter | None = None, encoder: torch.nn.Module | None = None,
+                 seed: int = 0):
+        super().__init__(env)
+        base = env.unwrapped
+        if not isinstance(base, ArmTaskEnv) or base.obs_mode != "rgbd":
+            raise ValueError("PartPointCloudWrapper needs a csac_arm task env made with obs_mode='rgbd'")
+        if seg_source not in SEG_SOURCES:
+            raise ValueError(f"unknown seg_source {seg_source!r}; known: {SEG_SOURCES}")
+        if seg_source == "learned" and segmenter is None:
+            from .train_seg import load_segmenter
+
+            segmenter = UncertainSegmenter(load_segmenter(), seed=seed)
+        self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
+        self.sampler = PartPointSampler(sampler, seed=seed)
+        self._seed = seed
+        self._rays = pixel_rays(base.camera_intrinsics(), base.cfg.image_height, base.cfg.image_width)
+        n_pts, dim = self.sampler.out_shape
+        keep = {k: v for k, v in env.observation_space.spaces.items() if k in ("qpos", "gripper", "tcp_pose")}
+        extra = {"part_present": spaces.Box(0.0, 1.0, shape=(len(sampler.parts),), dtype=np.float32)}
+        if encoder is None:
+            extra["points"] = spaces.Box(-POINT_RANGE, POINT_RANGE, shape=(n_pts, dim), dtype=np.float32)
+        else:
+            encoder.eval()
+            extra["feature"] = spaces.Box(-np.inf, np.inf, shape=(encoder.feature_dim,), dtype=np.float32)
+        self.observation_space = spaces.Dict({**keep, **extra})
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        # The queues start empty each episode; the sampler's stream follows the episode seed.
+        self.sampler.reset(self._seed if seed is None else seed)
+        return self.observation(obs), info
+
+    def part_points(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled part points (P * N_s, 3 + C) in the tool frame and the presence flags (P,)."""
+        base = self.env.unwrapped
+        depth = obs["depth"]
+        if depth.shape != self._rays.shape[:2]:
+            raise ValueError(f"depth frame has shape {depth.shape}; the camera gives {self._rays.shape[:2]}")
+        if self.seg_source == "gt":
+            labels, unc = obs["seg"], np.zeros(depth.shape)
+        else:
+            labels, unc, _ = self.segmenter(obs["rgb"], depth)
+        d, sc = base.data, base.scene
+        cam_pts = lift(depth, None, self._rays)
+        cam_pos, cam_rot = d.cam_xpos[sc.hand_camera], d.cam_xmat[sc.hand_camera].reshape(3, 3)
+        world = to_world(cam_pts, cam_pos, cam_rot)  # the queue lives in the world frame: the hand moves
+        tool = from_world(world, d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3))
+        far = depth >= 0.999 * depth.max() if depth.max() > 2.0 else np.zeros_like(depth, dtype=bool)
+        labels = np.where(far, len(PART_CLASSES) - 1, labels)  # background never counts as a part
+        feats, present = self.sampler.sample(tool, labels, unc, consistency_points=world)
+        np.clip(feats[:, :3], -POINT_RANGE, POINT_RANGE, out=feats[:, :3])
+        return feats, present
+
+    def observation(self, obs: dict) -> dict:
+        feats, present = self.part_points(obs)
+        out = {k: obs[k] for k in ("qpos", "gripper", "tcp_pose")}
+        out["part_present"] = present
+        if self.encoder is None:
+            out["points"] = feats
+        else:
+            with torch.inference_mode():
+                mask = np.repeat(present, self.sampler.cfg.n_points)
+                g = self.encoder(torch.from_numpy(feats)[None], torch.from_numpy(mask)[None])
+            out["feature"] = g[0].numpy().astype(np.float32)
+        return out

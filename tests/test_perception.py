@@ -1,0 +1,149 @@
+"""Perception pieces: lifting, uncertainty, sampling, PointNet, the observation wrapper."""
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from csac_arm import make_env
+from csac_arm.envs.objects import PART_ID
+from csac_arm.perception.lifting import lift, pixel_rays
+from csac_arm.perception.pointnet import PointNet
+from csac_arm.perception.sampling import PartPointSampler, SamplerConfig, frame_consistency_weights
+from csac_arm.perception.segmenter import PartSegmenter, SegmenterConfig
+from csac_arm.perception.uncertainty import UncertainSegmenter, normalised_entropy
+from csac_arm.perception.wrapper import PartPointCloudWrapper
+
+
+def test_lifting_matches_hand_computed_pinhole():
+    k = np.array([[100.0, 0, 4.0], [0, 100.0, 3.0], [0, 0, 1.0]])
+    depth = np.full((6, 8), 2.0)
+    pts = lift(depth, k)
+    # pixel (u=7, v=0): centre (7.5, 0.5) -> optical x = 2 * 3.5 / 100, y = 2 * -2.5 / 100, z = 2
+    np.testing.assert_allclose(pts[0, 7], [0.07, 0.05, -2.0])  # MuJoCo camera frame: y up, looking along -z
+    np.testing.assert_allclose(pts[3, 4], [0.01, -0.01, -2.0])
+    with pytest.raises(ValueError, match="depth"):
+        lift(np.zeros((6, 8, 1)), k)
+    with pytest.raises(ValueError, match="does not match"):
+        lift(np.zeros((5, 8)), k, pixel_rays(k, 6, 8))
+
+
+def test_lifted_points_land_on_the_object():
+    env = make_env("open-drawer", obs_mode="rgbd")
+    obs, _ = env.reset(seed=0)
+    d, sc = env.data, env.scene
+    pts = lift(obs["depth"], env.camera_intrinsics())
+    world = pts @ d.cam_xmat[sc.hand_camera].reshape(3, 3).T + d.cam_xpos[sc.hand_camera]
+    handle = obs["seg"] == PART_ID["handle"]
+    assert handle.sum() > 20
+    # the target bar's visible surface passes within a bar radius of its grasp point
+    assert np.linalg.norm(world[handle] - env.target_point(), axis=1).min() < 0.025
+    # each lifted handle point is where a ray from the camera through its pixel hits the scene
+    cam = d.cam_xpos[sc.hand_camera]
+    geom = np.zeros(1, dtype=np.int32)
+    for v, u in np.argwhere(handle)[::50]:
+        direction = (world[v, u] - cam) / np.linalg.norm(world[v, u] - cam)
+        hit = mujoco.mj_ray(sc.model, d, cam, direction, np.array([1, 0, 0, 0, 0, 0], np.uint8), 1, -1, geom)
+        assert abs(hit - np.linalg.norm(world[v, u] - cam)) < 0.01
+        assert sc.geom_part[geom[0]] == PART_ID["handle"]
+
+
+def test_entropy_normalisation():
+    uniform = torch.full((6, 4, 4), 1 / 6)
+    onehot = torch.zeros(6, 4, 4)
+    onehot[2] = 1.0
+    assert torch.allclose(normalised_entropy(uniform), torch.ones(4, 4))
+    assert torch.allclose(normalised_entropy(onehot), torch.zeros(4, 4))
+
+
+def test_uncertain_segmenter_outputs():
+    torch.manual_seed(0)
+    seg = UncertainSegmenter(PartSegmenter(SegmenterConfig(width=0.35, decoder_channels=16)), k=10, n_aug=2)
+    rgb = np.random.default_rng(0).integers(0, 255, (144, 256, 3), dtype=np.uint8)
+    labels, unc, probs = seg(rgb)
+    assert labels.shape == (144, 256) and unc.shape == (144, 256) and probs.shape == (6, 144, 256)
+    assert 0 <= unc.min() and unc.max() <= 1 and np.allclose(probs.sum(0), 1, atol=1e-4)
+    with pytest.raises(ValueError, match="rgb"):
+        seg(rgb[..., :2])
+
+
+def test_frame_consistency_favours_points_near_queue():
+    queue = np.zeros((4, 3))
+    pts = np.array([[0.0, 0, 0.01], [0.0, 0, 0.1], [0.5, 0, 0]])
+    w = frame_consistency_weights(pts, queue, k_fc=40.0)
+    assert w[0] > w[1] > w[2]
+    assert w[1] == pytest.approx(2 ** (-4.0))
+
+
+@pytest.mark.parametrize("method", ["fcua", "random", "fps", "uniform"])
+def test_samplers_return_n_points_per_part(method):
+    rng = np.random.default_rng(0)
+    labels = np.full((20, 30), PART_ID["other"])
+    labels[2:6, 2:6] = PART_ID["handle"]  # 16 pixels < N_s: drawn with repetition
+    labels[8:18, 5:25] = PART_ID["door"]
+    points = rng.normal(size=(20, 30, 3))
+    sampler = PartPointSampler(SamplerConfig(method=method), seed=1)
+    feats, present = sampler.sample(points, labels, rng.uniform(size=(20, 30)))
+    assert feats.shape == (5 * 32, 9) and np.all(np.isfinite(feats))
+    parts = sampler.cfg.parts
+    assert present.tolist() == [1.0 if p in (PART_ID["handle"], PART_ID["door"]) else 0.0 for p in parts]
+    per = feats.reshape(5, 32, 9)
+    for i, p in enumerate(parts):
+        assert np.all(per[i, :, 3 + p] == 1.0) and per[i, :, 3:].sum() == 32  # one-hot label right
+        src = points[labels == p]
+        for xyz in per[i, :, :3]:
+            assert (present[i] == 0 and np.all(xyz == 0)) or np.any(np.all(np.isclose(src, xyz), axis=1))
+
+
+def test_sampler_is_deterministic_and_queue_resets():
+    rng = np.random.default_rng(3)
+    labels = rng.integers(0, 6, size=(30, 40))
+    pts, unc = rng.normal(size=(30, 40, 3)), rng.uniform(size=(30, 40))
+    a, b = PartPointSampler(seed=5), PartPointSampler(seed=5)
+    for _ in range(3):
+        np.testing.assert_array_equal(a.sample(pts, labels, unc)[0], b.sample(pts, labels, unc)[0])
+    assert a.queue
+    a.reset(seed=5)
+    assert not a.queue
+
+
+def test_sampler_rejects_unknown_labels():
+    with pytest.raises(ValueError, match="unknown part classes"):
+        PartPointSampler().sample(np.zeros((4, 3)), np.array([0, 1, 7, 2]), np.zeros(4))
+    with pytest.raises(ValueError, match="sampler"):
+        SamplerConfig(method="poisson")
+
+
+def test_pointnet_is_permutation_invariant_and_respects_mask():
+    torch.manual_seed(0)
+    net = PointNet(in_dim=9)
+    x = torch.randn(2, 160, 9)
+    perm = torch.randperm(160)
+    torch.testing.assert_close(net(x), net(x[:, perm]))
+    mask = torch.ones(2, 160, dtype=torch.bool)
+    mask[:, 100:] = False
+    y = x.clone()
+    y[:, 100:] = 1e3  # masked points do not matter
+    torch.testing.assert_close(net(x, mask), net(y, mask))
+    assert net(x).shape == (2, 128)
+    with pytest.raises(ValueError, match="points must be"):
+        net(torch.randn(2, 160, 4))
+
+
+@pytest.mark.parametrize("task", ["open-door", "turn-valve"])
+def test_wrapper_observation_in_space(task):
+    env = PartPointCloudWrapper(make_env(task, obs_mode="rgbd"), seg_source="gt")
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+    for _ in range(3):
+        obs, *_ = env.step(np.zeros(8))
+        assert env.observation_space.contains(obs)
+    assert obs["part_present"].sum() >= 1
+    with pytest.raises(ValueError, match="rgbd"):
+        PartPointCloudWrapper(make_env(task, obs_mode="state"))
+
+
+def test_wrapper_with_frozen_encoder_gives_feature():
+    env = PartPointCloudWrapper(make_env("open-drawer", obs_mode="rgbd"), encoder=PointNet(in_dim=9))
+    obs, _ = env.reset(seed=0)
+    assert obs["feature"].shape == (128,) and "points" not in obs and env.observation_space.contains(obs)
