@@ -88,6 +88,18 @@ def cmd_eval_seg(args) -> int:
     return 0
 
 
+def cmd_pretrain(args) -> int:
+    from .perception.pretrain import PretrainConfig, pretrain_encoder
+
+    res = pretrain_encoder(args.out, PretrainConfig(episodes=args.episodes, epochs=args.epochs, seed=args.seed))
+    print(f"encoder {args.out}: {res['train_frames']} training frames, {res['test_frames']} held-out frames")
+    for split in ("train", "test"):
+        e = res[f"{split}_error"]
+        print(f"  {split:5s} median error: grasp point {100 * e['grasp_m']:.1f} cm, joint anchor "
+              f"{100 * e['anchor_m']:.1f} cm, joint axis {e['axis_deg']:.1f} deg, progress {e['progress']:.3f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="csac-arm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -133,6 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--data", default="data/seg")
     p.add_argument("--out", default="out/seg")
     p.set_defaults(func=cmd_eval_seg)
+    p = psub.add_parser("pretrain", help="pretrain the frozen PointNet encoder on privileged-state regression")
+    p.add_argument("--out", default="src/csac_arm/perception/weights/pointnet_encoder.pt")
+    p.add_argument("--episodes", type=int, default=40, help="noisy oracle episodes per task (training instances)")
+    p.add_argument("--epochs", type=int, default=60)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_pretrain)
     return parser
 
 

@@ -28,7 +28,7 @@ from .base import ArmTaskEnv
 
 PREGRASP_DIST = 0.07  # m in front of the grasp site
 PREGRASP_TOL = 0.03  # rad: pregrasp configuration reached
-APPROACH_STEP = 0.025  # m per step along the approach axis: slow enough not to push the part
+APPROACH_STEP = 0.015  # m per step along the approach axis: slow enough not to push the part
 PITCHES = np.radians(np.arange(0, 65, 5))
 APPROACH_GRIP = 0.0  # gripper action while approaching: 70 mm open, clear of the face
 CLOSE_RAMP = 3  # steps over which the finger target goes from open to closed
@@ -36,7 +36,6 @@ PATH_POINTS = 8  # IK waypoints planned along the part's motion
 VALVE_PLAN_FRACTION = 0.7  # valves succeed past half the turn: plan a bit beyond that
 SITE_BLEND = 0.3  # per step, how much of the hand's drift off the grasp site to correct
 MAX_REGRASPS = 2
-IK_REST_GAIN = 0.3  # null-space pull of the IK towards its seed (or rest posture)
 LOST_STEPS = 2  # steps without a pad on the part before the grasp counts as lost
 
 
@@ -52,11 +51,11 @@ class ScriptedOracle:
     """Call ``reset(env)`` after each env reset, then ``act()`` each step."""
 
     def __init__(self, lead: float | None = None, close_steps: int = 4, goal_margin: float = 1.0,
-                 rest_gain: float = 0.05, hold_at: float = 0.96):
+                 rest_gain: float = 0.3, hold_at: float = 0.96):
         self.lead = lead
         self.close_steps = close_steps
         self.goal_margin = goal_margin
-        self.rest_gain = rest_gain
+        self.rest_gain = rest_gain  # the IK's null-space pull towards its seed (or the planned posture)
         self.hold_at = hold_at  # progress at which to stop and let the part come to rest
 
     def reset(self, env) -> None:
@@ -127,7 +126,7 @@ class ScriptedOracle:
         lim = env.limits
         q, pe, re = kinematics.solve_ik(sc.model, s, sc.tcp_site, sc.arm_qpos, sc.arm_dof, pos, rot, lim.lower,
                                         lim.upper, iters=iters, damping=0.03,
-                                        rest=seed if rest is None else rest, rest_gain=IK_REST_GAIN)
+                                        rest=seed if rest is None else rest, rest_gain=self.rest_gain)
         margin = np.minimum(q - lim.lower, lim.upper - q)[:6].min()
         return q, bool(pe < 3e-3 and re < 0.03 and margin > 0.05)
 
@@ -242,9 +241,15 @@ class ScriptedOracle:
         singularity nor runs a joint into its limit."""
         if self.env.control_mode == "ee_delta":
             return self._action_to(pos, rot, grip)
-        q_now = self.env.data.qpos[self.env.scene.arm_qpos].copy()
+        env = self.env
+        q_now = env.data.qpos[env.scene.arm_qpos].copy()
         q_des, _ = self._ik(pos, rot, q_now, rest=rest, iters=25)
-        return self._joint_action(q_des, grip)
+        # Step the targets by the change from the *actual* configuration: the servos sit a
+        # little off their targets (load, contact), and stepping from the targets would
+        # leave that offset as a standing error of several mm at the tool.
+        a = (q_des - q_now) / env.cfg.max_joint_delta
+        a = a / max(1.0, float(np.max(np.abs(a))))
+        return np.concatenate([a, [grip]])
 
     def _tool_error(self, pos: np.ndarray, rot: np.ndarray) -> tuple[float, float]:
         sc, d = self.env.scene, self.env.data

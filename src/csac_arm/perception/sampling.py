@@ -116,8 +116,9 @@ class PartPointSampler:
 
 def frame_consistency_weights(points: np.ndarray, queue: np.ndarray, k_fc: float) -> np.ndarray:
     """w_fc = 2 ** (-k_fc * d), d the distance of each point (M, 3) to its nearest queue point (Q, 3)."""
-    d2 = ((points[:, None, :] - queue[None, :, :]) ** 2).sum(-1)
-    return np.exp2(-k_fc * np.sqrt(d2.min(axis=1)))
+    # ||p - q||^2 = ||p||^2 + ||q||^2 - 2 p.q: one (M, Q) matrix product, no (M, Q, 3) temporary
+    d2 = (points**2).sum(1)[:, None] + (queue**2).sum(1)[None, :] - 2.0 * points @ queue.T
+    return np.exp2(-k_fc * np.sqrt(np.maximum(d2.min(axis=1), 0.0)))
 
 
 def farthest_point_indices(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:

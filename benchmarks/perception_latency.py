@@ -1,0 +1,109 @@
+"""Perception-to-state latency per frame, by stage, and its scaling with K.
+
+What it measures
+    On real hand-camera frames (noisy scripted-oracle rollouts of the three tasks on
+    held-out objects), the wall-clock time of each stage of the 'points' observation
+    with the learned segmenter: K-pass segmentation with uncertainty (MC dropout + TTA,
+    one batched forward, mean softmax, normalised entropy), lifting to the tool frame,
+    frame-consistent uncertainty-aware sampling (N_s = 32 per part, k_fc = 40), and the
+    PointNet feature. torch uses 2 threads. Medians over the frames (after a warm-up),
+    then the total's median for several K.
+
+How to run
+    .venv/bin/python benchmarks/perception_latency.py [--frames 150] [--ks 1 2 5 10 20] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+
+import csac_arm
+from csac_arm.common.io import atomic_write_json
+from csac_arm.envs.oracle import ScriptedOracle
+from csac_arm.perception.lifting import from_world, lift, pixel_rays, to_world
+from csac_arm.perception.pointnet import PointNet
+from csac_arm.perception.sampling import PartPointSampler
+from csac_arm.perception.train_seg import load_segmenter
+from csac_arm.perception.uncertainty import UncertainSegmenter
+
+
+def collect_frames(n: int, seed: int = 0) -> list[dict]:
+    frames, rng = [], np.random.default_rng(seed)
+    tasks = list(csac_arm.ENV_IDS)
+    while len(frames) < n:
+        env = csac_arm.make_env(tasks[len(frames) % 3], obs_mode="rgbd", split="test")
+        obs, _ = env.reset(seed=int(rng.integers(1e6)))
+        oracle = ScriptedOracle()
+        oracle.reset(env)
+        for _ in range(30):
+            d, sc = env.data, env.scene
+            frames.append(dict(rgb=obs["rgb"], depth=obs["depth"], cam=(d.cam_xpos[sc.hand_camera].copy(),
+                               d.cam_xmat[sc.hand_camera].reshape(3, 3).copy()),
+                               tcp=(d.site_xpos[sc.tcp_site].copy(), d.site_xmat[sc.tcp_site].reshape(3, 3).copy()),
+                               k=env.camera_intrinsics()))
+            obs, _, term, trunc, _ = env.step(np.clip(oracle.act(obs) + 0.2 * rng.normal(size=8), -1, 1))
+            if term or trunc:
+                break
+    return frames[:n]
+
+
+def run(frames, k: int, warmup: int = 10) -> dict[str, list[float]]:
+    seg = UncertainSegmenter(load_segmenter(), k=k, n_aug=min(2, k))
+    net = PointNet(9).eval()
+    sampler = PartPointSampler(seed=0)
+    rays = pixel_rays(frames[0]["k"], 144, 256)
+    times = {s: [] for s in ("segment+uncertainty", "lift", "sample", "pointnet", "total")}
+    for i, f in enumerate(frames):
+        t0 = time.perf_counter()
+        labels, unc, _ = seg(f["rgb"], f["depth"])
+        t1 = time.perf_counter()
+        world = to_world(lift(f["depth"], None, rays), *f["cam"])
+        tool = from_world(world, *f["tcp"])
+        t2 = time.perf_counter()
+        feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
+        t3 = time.perf_counter()
+        with torch.inference_mode():
+            net(torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
+        t4 = time.perf_counter()
+        if i >= warmup:
+            for s, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)):
+                times[s].append(1000 * dt)
+    return times
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=150)
+    ap.add_argument("--ks", type=int, nargs="+", default=[1, 2, 5, 10, 20])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    frames = collect_frames(args.frames)
+    result = dict(machine=f"{platform.processor() or platform.machine()}, torch threads {args.threads}",
+                  frames=len(frames), by_k={})
+    main_k = 10 if 10 in args.ks else args.ks[0]
+    for k in args.ks:
+        t = run(frames, k)
+        result["by_k"][k] = {s: dict(median=statistics.median(v), p90=float(np.percentile(v, 90)))
+                             for s, v in t.items()}
+    print(f"perception latency per frame, K = {main_k} (median / p90 ms over {len(frames) - 10} frames)")
+    for s, v in result["by_k"][main_k].items():
+        print(f"  {s:20s} {v['median']:7.2f} / {v['p90']:7.2f}")
+    print("\n| K | total median (ms) | segment+uncertainty median (ms) |\n|---|---|---|")
+    for k, v in result["by_k"].items():
+        print(f"| {k} | {v['total']['median']:.2f} | {v['segment+uncertainty']['median']:.2f} |")
+    if args.json:
+        atomic_write_json(args.json, result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,245 @@
+"""SAC, SAC with an energy penalty in the reward, and energy-constrained SAC (the paper's
+method, Algorithm 1), one class with a ``method`` switch so that the three share every
+line they have in common.
+
+An update reads top to bottom: critics (reward twins, Eq. 21, 23), cost critics (Eq.
+22, 24), actor (Eq. 25), temperature, multiplier (Eq. 26), target networks (Eq. 27).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+
+from ..perception.pointnet import PointNet
+from . import losses
+from .buffer import Batch
+from .lagrange import Lagrange, PIDLagrange
+from .networks import Actor, EnsembleCritic
+from .schedule import BudgetSchedule
+
+METHODS = ("sac", "sac-penalty", "csac")
+COST_ESTIMATES = ("batch", "episodes", "critic")
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Hyperparameters (paper Table 3 where it gives them)."""
+
+    method: str = "csac"
+    """'sac', 'sac-penalty' (reward r - penalty_weight * c) or 'csac' (constrained)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak coefficient of the target critics (Eq. 27)."""
+    actor_lr: float = 4e-4
+    """Policy learning rate."""
+    critic_lr: float = 4e-4
+    """Value learning rate (reward and cost critics)."""
+    alpha_lr: float = 4e-4
+    """Temperature learning rate."""
+    init_alpha: float = 0.2
+    """Initial entropy temperature."""
+    target_entropy: float | None = None
+    """Target entropy of the temperature loss; None: -|A|."""
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of actor and critics."""
+    layer_norm: bool = True
+    """Layer normalisation in actor and critics."""
+    penalty_weight: float = 1.0
+    """'sac-penalty': weight w of the cost subtracted from the reward."""
+    multiplier: str = "dual"
+    """'dual' (Eq. 26) or 'pid' (PID Lagrangian)."""
+    lambda_init: float = 1.0
+    """lambda_0."""
+    lambda_lr: float = 1e-3
+    """eta of Eq. 26."""
+    pid_gains: tuple[float, float, float] = (0.05, 1e-3, 0.01)
+    """(Kp, Ki, Kd) of the PID Lagrangian."""
+    budget: tuple[tuple[float, float], ...] = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
+    """Piecewise-constant theta schedule: (start, theta) pairs, per-step cost units."""
+    budget_in_fractions: bool = False
+    """The schedule's starts are fractions of the run's length instead of env steps."""
+    cost_estimate: str = "batch"
+    """J_c_hat of Eq. 26, in per-step cost units like theta:
+    'batch'    mean per-step cost c of the minibatch (the paper's Algorithm 1);
+    'episodes' mean per-step cost of the recent training episodes (OmniSafe style);
+    'critic'   (1 - gamma) * mean Q_c(s, pi(s)): the discounted cost-to-go in per-step units."""
+    encoder: str = "none"
+    """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
+    reads its features detached); 'none' for flat observations (state, or the frozen
+    encoder's feature from the observation wrapper)."""
+    device: str = "cpu"
+    """'cpu' or 'cuda' (when available)."""
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; known: {METHODS}")
+        if self.cost_estimate not in COST_ESTIMATES:
+            raise ValueError(f"unknown cost_estimate {self.cost_estimate!r}; known: {COST_ESTIMATES}")
+        if self.multiplier not in ("dual", "pid"):
+            raise ValueError(f"unknown multiplier {self.multiplier!r}; known: dual, pid")
+        if self.encoder not in ("none", "shared"):
+            raise ValueError(f"unknown encoder {self.encoder!r}; known: none, shared")
+        if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
+            raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
+
+
+class DivergenceError(FloatingPointError):
+    """A loss became non-finite; the update was not applied."""
+
+
+class Agent:
+    """Actor, critic ensemble (2 reward members, + 2 cost members for 'csac'), temperature,
+    multiplier. obs_dim is the flat observation size; point clouds add (N, F)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, cfg: AgentConfig = AgentConfig(),
+                 points_shape: tuple[int, int] | None = None, total_steps: int | None = None):
+        if cfg.device.startswith("cuda") and not torch.cuda.is_available():
+            raise ValueError("device 'cuda' was asked for but CUDA is not available")
+        if cfg.encoder == "shared" and points_shape is None:
+            raise ValueError("encoder 'shared' needs point-cloud observations")
+        self.cfg, self.act_dim, self.device = cfg, act_dim, torch.device(cfg.device)
+        self.encoder = PointNet(points_shape[1]).to(self.device) if cfg.encoder == "shared" else None
+        feat = obs_dim + (self.encoder.feature_dim if self.encoder is not None else 0)
+        self.n_reward = 2
+        members = 4 if cfg.method == "csac" else 2
+        self.actor = Actor(feat, act_dim, cfg.hidden, cfg.layer_norm).to(self.device)
+        self.critic = EnsembleCritic(feat, act_dim, members, cfg.hidden, cfg.layer_norm).to(self.device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.encoder_target = copy.deepcopy(self.encoder).requires_grad_(False) if self.encoder else None
+        critic_params = list(self.critic.parameters()) + (list(self.encoder.parameters()) if self.encoder else [])
+        self.critic_opt = torch.optim.Adam(critic_params, lr=cfg.critic_lr)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
+        self.log_alpha = torch.tensor(np.log(cfg.init_alpha), dtype=torch.float32, device=self.device,
+                                      requires_grad=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr)
+        self.target_entropy = -float(act_dim) if cfg.target_entropy is None else cfg.target_entropy
+        self.multiplier = (PIDLagrange(*cfg.pid_gains, init=cfg.lambda_init) if cfg.multiplier == "pid"
+                           else Lagrange(cfg.lambda_init, cfg.lambda_lr))
+        self.budget = BudgetSchedule(cfg.budget, fractions=cfg.budget_in_fractions, total_steps=total_steps)
+        self.episode_cost = float("nan")  # set by the trainer for cost_estimate='episodes'
+        self._online = [p for p in self.critic.parameters()] + ([p for p in self.encoder.parameters()]
+                                                                if self.encoder else [])
+        self._target = [p for p in self.critic_target.parameters()] + ([p for p in self.encoder_target.parameters()]
+                                                                       if self.encoder else [])
+
+    # ------------------------------------------------------------------ features
+    def _features(self, obs, points, mask, target: bool = False) -> torch.Tensor:
+        enc = self.encoder_target if target else self.encoder
+        if enc is None:
+            return obs
+        return torch.cat([enc(points, mask), obs], dim=-1)
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, points: np.ndarray | None = None, mask: np.ndarray | None = None,
+            deterministic: bool = False) -> np.ndarray:
+        """One action (A,) for one flat observation (D,) [+ points (N, F), mask (N,)]."""
+        t = lambda a: None if a is None else torch.as_tensor(a, device=self.device).unsqueeze(0)  # noqa: E731
+        a, _ = self.actor(self._features(t(obs), t(points), t(mask)), deterministic=deterministic)
+        return a[0].cpu().numpy()
+
+    @property
+    def alpha(self) -> float:
+        return float(self.log_alpha.detach().exp())
+
+    @property
+    def lam(self) -> float:
+        return self.multiplier.value if self.cfg.method == "csac" else 0.0
+
+    # ------------------------------------------------------------------ update
+    def update(self, b: Batch, step: int) -> dict[str, float]:
+        cfg, alpha = self.cfg, self.log_alpha.exp().detach()
+        reward = b.reward - cfg.penalty_weight * b.cost if cfg.method == "sac-penalty" else b.reward
+        feat = self._features(b.obs, b.points, b.mask)
+
+        # --- critics (reward twins, Eq. 21/23) and cost critics (Eq. 22/24), one ensemble
+        with torch.no_grad():
+            next_feat = self._features(b.next_obs, b.next_points, b.next_mask, target=True)
+            next_act, next_logp = self.actor(self._features(b.next_obs, b.next_points, b.next_mask))
+            next_q = self.critic_target(next_feat, next_act)
+            y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
+            y_c = losses.cost_target(b.cost, b.done, next_q[self.n_reward:], cfg.gamma) \
+                if cfg.method == "csac" else None
+        q = self.critic(feat, b.act)
+        loss_q = losses.critic_loss(q[: self.n_reward], y_r)
+        loss_qc = losses.critic_loss(q[self.n_reward:], y_c) if y_c is not None else torch.zeros((), device=q.device)
+        self._step(self.critic_opt, loss_q + loss_qc, "critic", dict(reward_critic=loss_q, cost_critic=loss_qc))
+
+        # --- actor (Eq. 25): alpha log pi - Q_r + lambda Q_c; features detached from the encoder
+        feat_d = feat.detach()
+        act, logp = self.actor(feat_d)
+        q_pi = self.critic(feat_d, act)
+        lam = self.lam
+        loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
+                                    q_pi[self.n_reward:] if cfg.method == "csac" else None, lam)
+        self._step(self.actor_opt, loss_pi, "actor", dict(actor=loss_pi))
+
+        # --- temperature
+        loss_alpha = losses.alpha_loss(self.log_alpha, logp, self.target_entropy)
+        self._step(self.alpha_opt, loss_alpha, "alpha", dict(alpha=loss_alpha))
+
+        # --- multiplier (Eq. 26) against the scheduled budget theta
+        theta = self.budget(step)
+        jc = float("nan")
+        if cfg.method == "csac":
+            jc = self._cost_estimate(b, q_pi)
+            if np.isfinite(jc):
+                self.multiplier.update(jc, theta)
+
+        # --- target networks (Eq. 27)
+        with torch.no_grad():
+            torch._foreach_lerp_(self._target, self._online, cfg.tau)
+        return dict(loss_reward_critic=loss_q.item(), loss_cost_critic=loss_qc.item(), loss_actor=loss_pi.item(),
+                    loss_alpha=loss_alpha.item(), alpha=self.alpha, lam=self.lam, theta=theta, cost_estimate=jc,
+                    q_reward=q[: self.n_reward].mean().item(), entropy=-logp.mean().item())
+
+    def _cost_estimate(self, b: Batch, q_pi: torch.Tensor) -> float:
+        how = self.cfg.cost_estimate
+        if how == "batch":
+            return b.cost.mean().item()
+        if how == "episodes":
+            return self.episode_cost
+        return (1.0 - self.cfg.gamma) * q_pi[self.n_reward:].max(dim=0).values.mean().item()
+
+    def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, what: str, parts: dict) -> None:
+        if not torch.isfinite(loss):
+            bad = [k for k, v in parts.items() if not torch.isfinite(v)]
+            raise DivergenceError(f"non-finite {what} loss ({', '.join(bad) or what}); update not applied")
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    # ------------------------------------------------------------------ state
+    def state_dict(self) -> dict:
+        return dict(config=asdict(self.cfg), actor=self.actor.state_dict(), critic=self.critic.state_dict(),
+                    critic_target=self.critic_target.state_dict(),
+                    encoder=self.encoder.state_dict() if self.encoder else None,
+                    encoder_target=self.encoder_target.state_dict() if self.encoder else None,
+                    actor_opt=self.actor_opt.state_dict(), critic_opt=self.critic_opt.state_dict(),
+                    alpha_opt=self.alpha_opt.state_dict(), log_alpha=self.log_alpha.detach().cpu(),
+                    multiplier=self.multiplier.state_dict(), episode_cost=self.episode_cost)
+
+    def load_state_dict(self, state: dict) -> None:
+        if state["config"] != asdict(self.cfg):
+            diff = {k: (v, asdict(self.cfg).get(k)) for k, v in state["config"].items() if asdict(self.cfg).get(k) != v}
+            raise ValueError(f"checkpoint was made with another agent config: {diff}")
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        if self.encoder is not None:
+            self.encoder.load_state_dict(state["encoder"])
+            self.encoder_target.load_state_dict(state["encoder_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.alpha_opt.load_state_dict(state["alpha_opt"])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+        self.multiplier.load_state_dict(state["multiplier"])
+        self.episode_cost = state["episode_cost"]
+
+
+__all__ = ["Agent", "AgentConfig", "DivergenceError", "METHODS"]

@@ -1,0 +1,90 @@
+"""Actor and critics (paper Table 2): 2 x 256 MLPs with ReLU and layer normalisation.
+
+The critics are one batched ensemble: every member's layer is a slice of one weight
+tensor and the ensemble runs as one batched matrix product per layer, so the twin
+reward critics and the twin cost critics of constrained SAC cost one forward pass.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
+
+
+class EnsembleLinear(nn.Module):
+    """E independent linear layers: x (E, B, in) -> (E, B, out)."""
+
+    def __init__(self, members: int, fan_in: int, fan_out: int):
+        super().__init__()
+        bound = 1.0 / math.sqrt(fan_in)  # nn.Linear's default initialisation, per member
+        self.weight = nn.Parameter(torch.empty(members, fan_in, fan_out).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(members, 1, fan_out).uniform_(-bound, bound))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class EnsembleLayerNorm(nn.Module):
+    """Layer normalisation with a separate affine per ensemble member."""
+
+    def __init__(self, members: int, dim: int):
+        super().__init__()
+        self.scale = nn.Parameter(torch.ones(members, 1, dim))
+        self.shift = nn.Parameter(torch.zeros(members, 1, dim))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.layer_norm(x, x.shape[-1:]) * self.scale + self.shift
+
+
+class EnsembleCritic(nn.Module):
+    """Q-ensemble: (obs (B, D), act (B, A)) -> (E, B)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, members: int, hidden=(256, 256), layer_norm: bool = True):
+        super().__init__()
+        layers, d = [], obs_dim + act_dim
+        for h in hidden:
+            layers += [EnsembleLinear(members, d, h)]
+            if layer_norm:
+                layers += [EnsembleLayerNorm(members, h)]
+            layers += [nn.ReLU()]
+            d = h
+        layers += [EnsembleLinear(members, d, 1)]
+        self.net = nn.Sequential(*layers)
+        self.members = members
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([obs, act], dim=-1)
+        return self.net(x.unsqueeze(0).expand(self.members, *x.shape)).squeeze(-1)
+
+
+def mlp(d_in: int, hidden=(256, 256), layer_norm: bool = True) -> nn.Sequential:
+    layers = []
+    for h in hidden:
+        layers += [nn.Linear(d_in, h)] + ([nn.LayerNorm(h)] if layer_norm else []) + [nn.ReLU()]
+        d_in = h
+    return nn.Sequential(*layers)
+
+
+class Actor(nn.Module):
+    """Tanh-squashed Gaussian policy: obs (B, D) -> action (B, A) in [-1, 1] and log pi (B,)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden=(256, 256), layer_norm: bool = True):
+        super().__init__()
+        self.body = mlp(obs_dim, hidden, layer_norm)
+        self.mean = nn.Linear(hidden[-1], act_dim)
+        self.log_std = nn.Linear(hidden[-1], act_dim)
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        h = self.body(obs)
+        mean = self.mean(h)
+        log_std = self.log_std(h).clamp(LOG_STD_MIN, LOG_STD_MAX)
+        u = mean if deterministic else mean + log_std.exp() * torch.randn_like(mean)
+        # log N(u; mean, std) minus the tanh Jacobian, log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u))
+        logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        logp = logp - (2 * (math.log(2.0) - u - F.softplus(-2 * u))).sum(-1)
+        return torch.tanh(u), logp

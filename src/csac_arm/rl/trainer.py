@@ -1,0 +1,324 @@
+"""The training loop: collect, store (reward and cost), update, evaluate, checkpoint.
+
+A run lives in one folder: ``config.json`` (resolved config + git commit),
+``checkpoint.pt`` (networks, optimisers, alpha, lambda, the step, RNG states and,
+optionally, the replay buffer; written atomically), ``progress.csv`` (one row per
+episode and per evaluation), TensorBoard events in ``tb/``. Checkpoints are taken at
+episode ends, with the env's generator state, so that re-running the same command
+resumes the same run: an interrupted and resumed run gives the same numbers as an
+uninterrupted one (tests/test_rl_train.py).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..common.io import atomic_write_bytes, atomic_write_json
+from ..common.seeding import seed_everything
+from .agent import Agent, AgentConfig, DivergenceError
+from .buffer import ObsAdapter, ReplayBuffer
+
+OBS_KINDS = ("state", "points-gt", "points", "points-gt-frozen", "points-frozen")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    task: str = "open-door"
+    """Task short name ('open-door', 'open-drawer', 'turn-valve') or a Gymnasium id."""
+    obs: str = "state"
+    """'state' (privileged), 'points-gt' (part points from ground-truth masks), 'points'
+    (learned segmenter with uncertainty); '-frozen' variants feed the pretrained PointNet
+    feature instead of the points (the replay stores 128 numbers, not the cloud)."""
+    control_mode: str = "joint_delta"
+    """'joint_delta' (the paper's) or 'ee_delta'."""
+    steps: int = 100_000
+    """Environment steps."""
+    seed: int = 0
+    """Seed of everything in the run."""
+    start_steps: int = 2_000
+    """Uniform random actions before the policy acts."""
+    update_after: int = 1_000
+    """Environment steps before the first update."""
+    updates_per_step: int = 1
+    """Gradient updates per environment step (update-to-data ratio)."""
+    batch_size: int = 256
+    """Minibatch size."""
+    buffer_size: int = 100_000
+    """Replay capacity (transitions)."""
+    eval_every: int = 10_000
+    """Evaluate on held-out objects every this many steps (at the next episode end); 0: never."""
+    eval_episodes: int = 10
+    """Episodes per evaluation."""
+    eval_split: str = "test"
+    """Object split of the evaluation env."""
+    checkpoint_every: int = 5_000
+    """Checkpoint at the first episode end after every this many steps."""
+    save_buffer: bool = True
+    """Keep the replay buffer in the checkpoint (exact resume; larger file)."""
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    """The algorithm."""
+
+    def __post_init__(self):
+        if self.obs not in OBS_KINDS:
+            raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
+        if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
+            raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
+
+
+def make_env_for(cfg: TrainConfig, split: str = "train"):
+    """The env a run trains (or evaluates) on, observation pipeline included."""
+    import gymnasium as gym
+
+    from ..envs import make_env
+
+    frozen = cfg.obs.endswith("-frozen")
+    kind = cfg.obs.removesuffix("-frozen")
+    obs_mode = "state" if kind == "state" else "rgbd"
+    if cfg.task.startswith("csac_arm/"):
+        env = gym.make(cfg.task, obs_mode=obs_mode, control_mode=cfg.control_mode, split=split).unwrapped
+    elif "/" in cfg.task or cfg.task.endswith("-v1"):
+        return gym.make(cfg.task)
+    else:
+        env = make_env(cfg.task, obs_mode=obs_mode, control_mode=cfg.control_mode, split=split)
+    if kind == "state":
+        return env
+    from ..perception.wrapper import PartPointCloudWrapper
+
+    encoder = None
+    if frozen:
+        from ..perception.pretrain import load_encoder
+
+        encoder = load_encoder()
+    return PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned", encoder=encoder,
+                                 seed=cfg.seed)
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def config_to_dict(cfg: TrainConfig) -> dict:
+    return asdict(cfg)
+
+
+def config_from_dict(d: dict) -> TrainConfig:
+    d = dict(d)
+    agent = dict(d.pop("agent", {}))
+    for k in ("hidden", "pid_gains"):
+        if k in agent:
+            agent[k] = tuple(agent[k])
+    if "budget" in agent:
+        agent["budget"] = tuple(tuple(x) for x in agent["budget"])
+    return TrainConfig(**d, agent=AgentConfig(**agent))
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, out: str | Path, progress: bool = True):
+        self.cfg, self.out, self.progress = cfg, Path(out), progress
+        self.out.mkdir(parents=True, exist_ok=True)
+        seed_everything(cfg.seed)
+        self.env = make_env_for(cfg, "train")
+        self.eval_env = make_env_for(cfg, cfg.eval_split) if cfg.eval_every > 0 else None
+        self.adapt = ObsAdapter(self.env.observation_space)
+        act_dim = int(np.prod(self.env.action_space.shape))
+        self.act_low, self.act_high = self.env.action_space.low, self.env.action_space.high
+        self.agent = Agent(self.adapt.dim, act_dim, cfg.agent, self.adapt.points_shape, total_steps=cfg.steps)
+        self.buffer = ReplayBuffer(cfg.buffer_size, self.adapt.dim, act_dim, self.adapt.points_shape)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.step, self.episode, self.rows = 0, 0, []
+        self.recent_costs: list[float] = []
+        self._next_eval = cfg.eval_every
+        self._next_ckpt = cfg.checkpoint_every
+        self._resume()
+
+    # ------------------------------------------------------------------ persistence
+    @property
+    def ckpt_path(self) -> Path:
+        return self.out / "checkpoint.pt"
+
+    def _resume(self) -> None:
+        cfg_path = self.out / "config.json"
+        if cfg_path.exists():
+            saved = json.loads(cfg_path.read_text())["config"]
+            if saved != json.loads(json.dumps(config_to_dict(self.cfg))):
+                raise ValueError(f"{self.out} holds a run with another config; use another --out "
+                                 f"(saved: {saved})")
+        atomic_write_json(cfg_path, dict(config=config_to_dict(self.cfg), git_commit=git_commit()))
+        if not self.ckpt_path.exists():
+            return
+        try:
+            state = torch.load(self.ckpt_path, map_location=self.agent.device, weights_only=False)
+        except Exception as err:
+            raise ValueError(f"checkpoint {self.ckpt_path} is corrupt ({err}); delete it to start over") from err
+        self.agent.load_state_dict(state["agent"])
+        if state.get("buffer") is not None:
+            self.buffer.load_state_dict(state["buffer"])
+        self.step, self.episode, self.rows = state["step"], state["episode"], state["rows"]
+        self.recent_costs = state["recent_costs"]
+        self._next_eval, self._next_ckpt = state["next_eval"], state["next_ckpt"]
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self._env_rng_state = state["env_rng"]
+
+    def save(self) -> None:
+        state = dict(agent=self.agent.state_dict(), buffer=self.buffer.state_dict() if self.cfg.save_buffer else None,
+                     step=self.step, episode=self.episode, rows=self.rows, recent_costs=self.recent_costs,
+                     next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state,
+                     torch_rng=torch.get_rng_state(), env_rng=self.env.unwrapped.np_random.bit_generator.state,
+                     config=config_to_dict(self.cfg))
+        buf = io.BytesIO()
+        torch.save(state, buf)
+        atomic_write_bytes(self.ckpt_path, buf.getvalue())
+        self._write_csv()
+
+    def _write_csv(self) -> None:
+        if not self.rows:
+            return
+        keys = sorted({k for r in self.rows for k in r}, key=lambda k: (k not in ("kind", "step", "episode"), k))
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=keys)
+        w.writeheader()
+        w.writerows(self.rows)
+        atomic_write_bytes(self.out / "progress.csv", buf.getvalue().encode())
+
+    # ------------------------------------------------------------------ loop
+    def _policy_action(self, obs) -> np.ndarray:
+        """A normalised action in [-1, 1] (what the buffer stores)."""
+        if self.step < self.cfg.start_steps:
+            return self.rng.uniform(-1.0, 1.0, size=self.act_low.shape).astype(np.float32)
+        vec, pts, mask = self.adapt(obs)
+        return self.agent.act(vec, pts, mask)
+
+    def train(self) -> dict:
+        cfg = self.cfg
+        from torch.utils.tensorboard import SummaryWriter
+
+        tb = SummaryWriter(self.out / "tb", purge_step=self.step)
+        if self.step == 0:
+            obs, _ = self.env.reset(seed=cfg.seed)
+        else:  # resume at the episode boundary the checkpoint was taken at
+            self.env.unwrapped.np_random.bit_generator.state = self._env_rng_state
+            obs, _ = self.env.reset()
+        ep = dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)
+        last = {}
+        updates, t_updates = 0, 0.0
+        bar = tqdm(total=cfg.steps, initial=self.step, desc=f"{cfg.agent.method} {cfg.task}", unit="step",
+                   disable=not self.progress)
+        try:
+            while self.step < cfg.steps:
+                action = self._policy_action(obs)
+                next_obs, reward, term, trunc, info = self.env.step(to_env_action(action, self.act_low, self.act_high))
+                cost = float(info.get("cost", 0.0))
+                self.buffer.add(self.adapt(obs), action, reward, cost, self.adapt(next_obs), term)
+                obs = next_obs
+                self.step += 1
+                ep["ret"] += reward
+                ep["cost"] += cost
+                ep["energy"] += float(info.get("energy", 0.0))
+                ep["power"] += float(info.get("power", 0.0))
+                ep["len"] += 1
+                ep["success"] = ep["success"] or bool(info.get("success", False))
+                if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
+                    t0 = time.perf_counter()
+                    for _ in range(cfg.updates_per_step):
+                        last = self.agent.update(self.buffer.sample(cfg.batch_size, self.rng, self.agent.device),
+                                                 self.step)
+                    t_updates += time.perf_counter() - t0
+                    updates += cfg.updates_per_step
+                bar.update(1)
+                if term or trunc:
+                    self._end_episode(ep, last, updates / max(t_updates, 1e-9), tb, bar)
+                    ep = dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)
+                    if self.eval_env is not None and self.step >= self._next_eval:
+                        self._evaluate(tb)
+                        self._next_eval += cfg.eval_every
+                    if self.step >= self._next_ckpt:
+                        self.save()
+                        self._next_ckpt += cfg.checkpoint_every
+                    obs, _ = self.env.reset()
+        except DivergenceError as err:
+            bar.close()
+            tb.close()
+            raise DivergenceError(f"{err} at step {self.step}; the last good checkpoint {self.ckpt_path} is intact")
+        bar.close()
+        if self.eval_env is not None:
+            self._evaluate(tb)
+        self.save()
+        tb.close()
+        return dict(step=self.step, episodes=self.episode, rows=self.rows)
+
+    def _end_episode(self, ep: dict, last: dict, ups: float, tb, bar) -> None:
+        self.episode += 1
+        per_step = ep["cost"] / max(ep["len"], 1)
+        self.recent_costs = (self.recent_costs + [per_step])[-20:]
+        self.agent.episode_cost = float(np.mean(self.recent_costs))
+        row = dict(kind="train", step=self.step, episode=self.episode, ret=ep["ret"], ep_cost=ep["cost"],
+                   ep_cost_per_step=per_step, ep_energy=ep["energy"], ep_power=ep["power"], ep_len=ep["len"],
+                   success=float(ep["success"]), lam=self.agent.lam, theta=self.agent.budget(self.step),
+                   alpha=self.agent.alpha, updates_per_s=ups,
+                   **{k: v for k, v in last.items() if k.startswith("loss_") or k in ("cost_estimate", "q_reward")})
+        self.rows.append(row)
+        for k, v in row.items():
+            if k not in ("kind", "step", "episode") and isinstance(v, float) and np.isfinite(v):
+                tb.add_scalar(f"train/{k}", v, self.step)
+        bar.set_postfix(ret=f"{ep['ret']:.1f}", succ=int(ep["success"]), lam=f"{self.agent.lam:.3f}")
+
+    def _evaluate(self, tb) -> dict:
+        res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes,
+                              seed=10_000 + self.step)
+        row = dict(kind="eval", step=self.step, episode=self.episode, **{f"eval_{k}": v for k, v in res.items()})
+        self.rows.append(row)
+        for k, v in res.items():
+            if np.isfinite(v):
+                tb.add_scalar(f"eval/{k}", v, self.step)
+        return res
+
+
+def to_env_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """[-1, 1] -> the env's action box (identity for the task envs)."""
+    return (low + (np.asarray(a) + 1.0) * 0.5 * (high - low)).astype(np.float32)
+
+
+def evaluate_policy(agent: Agent, env, adapt: ObsAdapter, episodes: int, seed: int = 0) -> dict[str, float]:
+    """Deterministic-policy metrics over ``episodes`` (seeds seed, seed + 1, ...): success rate,
+    mean return, total energy and cost per episode, steps to success (successful episodes)."""
+    rets, energies, costs, succ, steps = [], [], [], [], []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        ret = energy = cost = 0.0
+        first = None
+        for t in range(10_000):
+            vec, pts, mask = adapt(obs)
+            a = agent.act(vec, pts, mask, deterministic=True)
+            obs, r, term, trunc, info = env.step(to_env_action(a, env.action_space.low, env.action_space.high))
+            ret += r
+            energy += float(info.get("energy", 0.0))
+            cost += float(info.get("cost", 0.0))
+            if info.get("success") and first is None:
+                first = t + 1
+            if term or trunc:
+                break
+        rets.append(ret)
+        energies.append(energy)
+        costs.append(cost)
+        succ.append(first is not None)
+        if first is not None:
+            steps.append(first)
+    return dict(success_rate=float(np.mean(succ)), ret=float(np.mean(rets)), energy=float(np.mean(energies)),
+                cost=float(np.mean(costs)), steps_to_success=float(np.mean(steps)) if steps else float("nan"))

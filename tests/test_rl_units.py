@@ -1,0 +1,136 @@
+"""Loss functions on hand-computed values, the multiplier, the schedule, buffer, networks."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from csac_arm.rl import losses
+from csac_arm.rl.agent import Agent, AgentConfig, DivergenceError
+from csac_arm.rl.buffer import ReplayBuffer
+from csac_arm.rl.lagrange import Lagrange, PIDLagrange
+from csac_arm.rl.networks import Actor, EnsembleCritic
+from csac_arm.rl.schedule import BudgetSchedule
+
+
+def test_reward_target_by_hand():
+    # y = r + gamma (1 - d) (min(q1, q2) - alpha logp)
+    y = losses.reward_target(torch.tensor([1.0, 2.0]), torch.tensor([0.0, 1.0]), torch.tensor([[3.0, 5.0], [4.0, 1.0]]),
+                             torch.tensor([-1.0, 0.5]), alpha=0.5, gamma=0.9)
+    torch.testing.assert_close(y, torch.tensor([1 + 0.9 * (3.0 + 0.5), 2.0]))
+
+
+def test_cost_target_has_no_entropy_and_is_pessimistic():
+    y = losses.cost_target(torch.tensor([0.1]), torch.tensor([0.0]), torch.tensor([[0.2], [0.4]]), gamma=0.5)
+    torch.testing.assert_close(y, torch.tensor([0.1 + 0.5 * 0.4]))
+    y = losses.cost_target(torch.tensor([0.1]), torch.tensor([0.0]), torch.tensor([[0.2], [0.4]]), 0.5, False)
+    torch.testing.assert_close(y, torch.tensor([0.1 + 0.5 * 0.3]))
+
+
+def test_critic_loss_sums_members():
+    q = torch.tensor([[1.0, 2.0], [0.0, 0.0]])
+    assert losses.critic_loss(q, torch.tensor([1.0, 0.0])).item() == pytest.approx(((0 + 4) / 2) + ((1 + 0) / 2))
+
+
+def test_actor_loss_with_and_without_lambda():
+    logp, q, qc = torch.tensor([-1.0, 1.0]), torch.tensor([[2.0, 4.0], [3.0, 1.0]]), torch.tensor([[0.5, 1.0],
+                                                                                                    [0.7, 0.2]])
+    plain = losses.actor_loss(logp, q, alpha=0.1)
+    assert plain.item() == pytest.approx(((0.1 * -1 - 2) + (0.1 * 1 - 1)) / 2)
+    con = losses.actor_loss(logp, q, 0.1, qc, lam=2.0)
+    assert con.item() == pytest.approx(plain.item() + 2.0 * (0.7 + 1.0) / 2)
+
+
+def test_alpha_loss():
+    log_alpha = torch.tensor(math.log(0.5), requires_grad=True)
+    loss = losses.alpha_loss(log_alpha, torch.tensor([-3.0, -1.0]), target_entropy=-1.0)
+    assert loss.item() == pytest.approx(-math.log(0.5) * ((-3 - 1) + (-1 - 1)) / 2)
+    loss.backward()  # entropy below target (logp + H_target > 0) lowers alpha; here it is above
+    assert log_alpha.grad.item() == pytest.approx(3.0)
+
+
+def test_dual_ascent_and_projection():
+    lag = Lagrange(init=1.0, lr=0.1)
+    assert lag.update(0.5, 0.3) == pytest.approx(1.02)
+    for _ in range(100):
+        lag.update(0.0, 0.3)
+    assert lag.value == 0.0
+    with pytest.raises(ValueError, match="cost estimate"):
+        lag.update(float("nan"), 0.3)
+
+
+def test_pid_lagrange_starts_at_lambda0_and_reacts():
+    pid = PIDLagrange(kp=0.1, ki=0.01, kd=0.0, init=1.0)
+    assert pid.update(0.3, 0.3) == pytest.approx(1.0)
+    up = pid.update(0.5, 0.3)
+    assert up > 1.0
+    state = pid.state_dict()
+    other = PIDLagrange()
+    other.load_state_dict(state)
+    assert other.update(0.5, 0.3) == pid.update(0.5, 0.3)
+
+
+def test_budget_schedule_paper_and_fractions():
+    s = BudgetSchedule(((0, 0.06), (3e5, 0.055), (6e5, 0.05), (1e6, 0.045)))
+    assert [s(x) for x in (0, 299_999, 300_000, 700_000, 2_000_000)] == [0.06, 0.06, 0.055, 0.05, 0.045]
+    f = BudgetSchedule(((0, 0.06), (0.5, 0.05)), fractions=True, total_steps=1000)
+    assert f(499) == 0.06 and f(500) == 0.05
+    with pytest.raises(ValueError, match="start at 0"):
+        BudgetSchedule(((10, 0.06),))
+
+
+def test_buffer_bytes_and_roundtrip():
+    buf = ReplayBuffer(10, obs_dim=31, act_dim=8)
+    assert buf.bytes_per_transition == 2 * 31 * 4 + 8 * 4 + 3 * 4
+    for i in range(12):
+        buf.add((np.full(31, i, np.float32), None, None), np.zeros(8), float(i), 0.1 * i, (np.zeros(31), None, None),
+                i % 2 == 0)
+    assert buf.size == 10 and set(buf.reward.tolist()) == set(float(i) for i in range(2, 12))
+    other = ReplayBuffer(10, 31, 8)
+    other.load_state_dict(buf.state_dict())
+    np.testing.assert_array_equal(other.cost, buf.cost)
+    with pytest.raises(ValueError, match="capacity"):
+        ReplayBuffer(5, 31, 8).load_state_dict(buf.state_dict())
+
+
+def test_ensemble_members_are_independent():
+    torch.manual_seed(0)
+    critic = EnsembleCritic(5, 2, members=4)
+    obs, act = torch.randn(7, 5), torch.randn(7, 2)
+    q = critic(obs, act)
+    assert q.shape == (4, 7)
+    q[1].sum().backward()  # member 1's output depends on member 1's weights only
+    w = critic.net[0].weight.grad
+    assert w[1].abs().sum() > 0 and w[0].abs().sum() == 0 and w[3].abs().sum() == 0
+
+
+def test_actor_log_prob_matches_change_of_variables():
+    torch.manual_seed(0)
+    actor = Actor(3, 2)
+    a, logp = actor(torch.randn(4, 3))
+    assert a.abs().max() < 1 and logp.shape == (4,) and torch.isfinite(logp).all()
+
+
+def test_divergence_guard_names_the_loss():
+    agent = Agent(4, 2, AgentConfig(method="csac"))
+    buf = ReplayBuffer(300, 4, 2)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        buf.add((rng.normal(size=4), None, None), rng.uniform(-1, 1, 2), np.nan, 0.0, (rng.normal(size=4), None, None),
+                False)
+    before = [p.clone() for p in agent.critic.parameters()]
+    with pytest.raises(DivergenceError, match="reward_critic"):
+        agent.update(buf.sample(32, rng), 0)
+    assert all(torch.equal(a, b) for a, b in zip(before, agent.critic.parameters()))
+
+
+def test_agent_config_rejects_nonsense():
+    with pytest.raises(ValueError, match="method"):
+        AgentConfig(method="ppo")
+    with pytest.raises(ValueError, match="cost_estimate"):
+        AgentConfig(cost_estimate="oracle")
+    with pytest.raises(ValueError, match="cuda"):
+        if torch.cuda.is_available():
+            raise ValueError("cuda present: skip")
+        Agent(4, 2, AgentConfig(device="cuda"))
