@@ -15,7 +15,11 @@ How to run
 
 from __future__ import annotations
 
-import argparse
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before NumPy: see csac_arm/__init__.py
+
+import argparse  # noqa: E402
 import platform
 import statistics
 import sys
@@ -36,9 +40,9 @@ from csac_arm.perception.uncertainty import UncertainSegmenter
 
 def collect_frames(n: int, seed: int = 0) -> list[dict]:
     frames, rng = [], np.random.default_rng(seed)
-    tasks = list(csac_arm.ENV_IDS)
+    envs = [csac_arm.make_env(t, obs_mode="rgbd", split="test") for t in csac_arm.ENV_IDS]
     while len(frames) < n:
-        env = csac_arm.make_env(tasks[len(frames) % 3], obs_mode="rgbd", split="test")
+        env = envs[len(frames) % 3]
         obs, _ = env.reset(seed=int(rng.integers(1e6)))
         oracle = ScriptedOracle()
         oracle.reset(env)
@@ -51,6 +55,8 @@ def collect_frames(n: int, seed: int = 0) -> list[dict]:
             obs, _, term, trunc, _ = env.step(np.clip(oracle.act(obs) + 0.2 * rng.normal(size=8), -1, 1))
             if term or trunc:
                 break
+    for env in envs:  # free the GL contexts (and their render threads) before timing
+        env.close()
     return frames[:n]
 
 

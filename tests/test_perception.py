@@ -147,3 +147,37 @@ def test_wrapper_with_frozen_encoder_gives_feature():
     env = PartPointCloudWrapper(make_env("open-drawer", obs_mode="rgbd"), encoder=PointNet(in_dim=9))
     obs, _ = env.reset(seed=0)
     assert obs["feature"].shape == (128,) and "points" not in obs and env.observation_space.contains(obs)
+
+
+def test_weights_errors_name_the_file_and_the_fix(tmp_path):
+    from csac_arm.perception.pretrain import load_encoder
+    from csac_arm.perception.train_seg import load_segmenter
+
+    with pytest.raises(FileNotFoundError, match="train-seg"):
+        load_segmenter(tmp_path / "none.pt")
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"\x00garbage")
+    with pytest.raises(ValueError, match="bad.pt.*corrupt"):
+        load_segmenter(bad)
+    with pytest.raises(ValueError, match="bad.pt.*corrupt"):
+        load_encoder(bad)
+    with pytest.raises(FileNotFoundError, match="perception pretrain"):
+        load_encoder(tmp_path / "none.pt")
+
+
+def test_wrapper_rejects_wrong_depth_shape():
+    env = PartPointCloudWrapper(make_env("open-door", obs_mode="rgbd"))
+    obs = env.env.reset(seed=0)[0]
+    obs["depth"] = obs["depth"][:100]
+    with pytest.raises(ValueError, match="depth frame"):
+        env.observation(obs)
+
+
+def test_shipped_weights_load():
+    from csac_arm.perception.pretrain import load_encoder
+    from csac_arm.perception.train_seg import load_segmenter
+
+    seg = load_segmenter()
+    assert seg.cfg.in_channels == 3 and not seg.training
+    enc = load_encoder()
+    assert enc.feature_dim == 128 and not any(p.requires_grad for p in enc.parameters())

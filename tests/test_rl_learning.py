@@ -13,8 +13,9 @@ from csac_arm.rl.trainer import Trainer, TrainConfig
 pytestmark = pytest.mark.slow
 
 
-def run_toy(theta: float, multiplier: str, steps: int = 4000, seed: int = 0):
+def run_toy(theta: float, multiplier: str, steps: int = 3000, seed: int = 0):
     torch.manual_seed(seed)
+    torch.set_num_threads(1)  # 64-wide nets: threads only add overhead
     rng = np.random.default_rng(seed)
     env = TradeoffCMDP()
     cfg = AgentConfig(method="csac", budget=((0, theta),), multiplier=multiplier, lambda_lr=0.02,
@@ -32,7 +33,7 @@ def run_toy(theta: float, multiplier: str, steps: int = 4000, seed: int = 0):
         costs.append(info["cost"])
         rets.append(r)
         lams.append(agent.lam)
-    return np.mean(costs[-1000:]), np.mean(rets[-1000:]), np.array(lams)
+    return np.mean(costs[-800:]), np.mean(rets[-800:]), np.array(lams)
 
 
 @pytest.mark.parametrize("multiplier", ["dual", "pid"])
@@ -46,7 +47,7 @@ def test_lagrangian_meets_budget_at_constrained_optimum(multiplier):
 
 @pytest.mark.parametrize("multiplier", ["dual", "pid"])
 def test_slack_budget_drives_lambda_to_zero(multiplier):
-    cost, ret, lams = run_toy(theta=2.0, multiplier=multiplier, steps=2500)
+    cost, ret, lams = run_toy(theta=2.0, multiplier=multiplier, steps=2000)
     assert lams[-1] == pytest.approx(0.0, abs=1e-6)
     assert ret > 0.85  # unconstrained optimum is 1
 

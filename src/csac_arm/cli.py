@@ -100,6 +100,29 @@ def cmd_pretrain(args) -> int:
     return 0
 
 
+def cmd_train(args) -> int:
+    from .rl.agent import AgentConfig
+    from .rl.trainer import Trainer, TrainConfig
+
+    agent = AgentConfig(method=args.method, device=args.device, multiplier=args.multiplier,
+                        encoder="shared" if args.obs in ("points-gt", "points") else "none",
+                        budget_in_fractions=args.budget_fractions,
+                        budget=((0, 0.060), (0.25, 0.055), (0.5, 0.050), (0.83, 0.045)) if args.budget_fractions
+                        else AgentConfig().budget)
+    cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
+                      eval_every=args.eval_every, eval_episodes=args.eval_episodes,
+                      checkpoint_every=args.checkpoint_every, agent=agent)
+    out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
+    res = Trainer(cfg, out).train()
+    evals = [r for r in res["rows"] if r["kind"] == "eval"]
+    print(f"run {out}: {res['step']} steps, {res['episodes']} episodes")
+    if evals:
+        e = evals[-1]
+        print(f"last evaluation ({cfg.eval_episodes} held-out episodes): success {100 * e['eval_success_rate']:.0f} %, "
+              f"return {e['eval_ret']:.1f}, energy {e['eval_energy']:.2f}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="csac-arm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -120,6 +143,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_demo)
 
+    p = sub.add_parser("train", help="train SAC, SAC with an energy penalty, or constrained SAC (resumable)")
+    p.add_argument("--task", default="open-door", help="open-door, open-drawer, turn-valve (or a Gymnasium id)")
+    p.add_argument("--method", default="csac", choices=["csac", "sac", "sac-penalty"])
+    p.add_argument("--obs", default="state", choices=["state", "points-gt", "points", "points-gt-frozen",
+                                                      "points-frozen"])
+    p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
+    p.add_argument("--steps", type=int, default=100_000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="run folder (default runs/TASK/METHOD-OBS-sSEED); re-run to resume")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
+    p.add_argument("--multiplier", default="dual", choices=["dual", "pid"])
+    p.add_argument("--budget-fractions", action="store_true",
+                   help="place the paper's theta steps at the same fractions of this run's length")
+    p.add_argument("--eval-every", type=int, default=10_000)
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--checkpoint-every", type=int, default=5_000)
+    p.set_defaults(func=cmd_train)
+
     perception = sub.add_parser("perception", help="segmentation data, training and evaluation")
     psub = perception.add_subparsers(dest="perception_command", required=True)
     p = psub.add_parser("make-data", help="render synthetic RGB-D frames with part masks (resumable shards)")
@@ -132,11 +173,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = psub.add_parser("train-seg", help="train the segmenter on CPU (resumes from --out)")
     p.add_argument("--data", default="data/seg")
     p.add_argument("--out", default="runs/seg/segmenter.pt")
-    p.add_argument("--epochs", type=int, default=15)
+    p.add_argument("--epochs", type=int, default=20)
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--lr", type=float, default=3e-3)
-    p.add_argument("--width", type=float, default=0.35, help="MobileNetV2 width multiplier")
-    p.add_argument("--decoder-channels", type=int, default=24)
+    p.add_argument("--width", type=float, default=0.5, help="MobileNetV2 width multiplier")
+    p.add_argument("--decoder-channels", type=int, default=32)
     p.add_argument("--rgbd", action="store_true", help="RGB-D input instead of RGB")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_train_seg)

@@ -38,6 +38,10 @@ def build_spec(obj: ArticulatedObject, cfg: TaskConfig) -> mujoco.MjSpec:
     # Cheap GL: no shadows, no reflections, no multisampling (see DEVELOPERS.md).
     spec.visual.quality.shadowsize = 0
     spec.visual.quality.offsamples = 0
+    # Coarser tessellation of capsules and cylinders: the software GL renderer's cost is
+    # mostly triangles; 12 slices instead of 28 take a hand-camera frame from 6.5 to 4.2 ms.
+    spec.visual.quality.numslices = 12
+    spec.visual.quality.numstacks = 4
     spec.visual.map.znear = 0.01
     spec.visual.global_.offwidth = max(cfg.render_width, cfg.image_width)
     spec.visual.global_.offheight = max(cfg.render_height, cfg.image_height)

@@ -110,15 +110,24 @@ class PartSegmenter(nn.Module):
                 feats.append(h)
         return feats + [h]
 
-    def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:
-        """Encoder features -> logits (B, num_classes, h, w) at the network's input resolution."""
+    def decode_trunk(self, feats: list[torch.Tensor]) -> torch.Tensor:
+        """Encoder features -> decoder features (B, d, h/2, w/2), before the classifier."""
         y = self.bottom(feats[3])
         for i in (2, 1, 0):  # top-down: upsample, add the lateral skip, fuse
             skip = self.lateral[i](feats[i])
             y = F.interpolate(y, size=skip.shape[-2:], mode="bilinear", align_corners=False) + skip
             y = self.fuse[i](self.dropout(y))
-        logits = self.head(self.dropout(y))
-        return F.interpolate(logits, scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
+        return y
+
+    def classify(self, y: torch.Tensor, mc_dropout: bool = False) -> torch.Tensor:
+        """Decoder features -> logits (B, num_classes, h, w) at the network's input resolution;
+        ``mc_dropout`` draws a dropout mask at the classifier's input even in eval mode."""
+        y = F.dropout2d(y, self.cfg.dropout, training=True) if mc_dropout else self.dropout(y)
+        return F.interpolate(self.head(y), scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
+
+    def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:
+        """Encoder features -> logits (B, num_classes, h, w) at the network's input resolution."""
+        return self.classify(self.decode_trunk(feats))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """x: (B, C, H, W) -> logits (B, num_classes, H, W) at the frame's size."""

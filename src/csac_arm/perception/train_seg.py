@@ -1,7 +1,7 @@
 """Train and evaluate the part segmenter on CPU (paper Table 7 metrics).
 
-Training: cross-entropy with class weights (inverse square root of pixel frequency,
-so that small handles count), Adam, cosine learning-rate decay, augmentation
+Training: cross-entropy with class weights (pixel frequency to the power -1/4, so
+that small handles count), Adam, cosine learning-rate decay, augmentation
 (horizontal flip, brightness/contrast/hue-ish channel jitter, small shifts).
 Checkpoints are written atomically every epoch; re-running the same command resumes.
 Evaluation: per-class IoU and F1 and the overall figures with micro reduction over
@@ -47,6 +47,9 @@ class SegTrainConfig:
     """Adam weight decay."""
     seed: int = 0
     """Seed of the shuffling, augmentation and initialisation."""
+    class_weight_power: float = 0.25
+    """Class weights freq^-power: 0.5 raised handle recall but cost handle IoU (false
+    positives on doors and cabinets); 0.25 balances the two."""
     threads: int = 2
     """torch CPU threads."""
 
@@ -66,9 +69,10 @@ def augment(x: torch.Tensor, gen: torch.Generator) -> tuple[torch.Tensor, torch.
     return x, flip
 
 
-def class_weights(seg: np.ndarray, n: int) -> torch.Tensor:
+def class_weights(seg: np.ndarray, n: int, power: float) -> torch.Tensor:
+    """Cross-entropy weights freq^-power, normalised to mean 1."""
     freq = np.bincount(seg.reshape(-1), minlength=n).astype(np.float64)
-    w = 1.0 / np.sqrt(np.maximum(freq / freq.sum(), 1e-6))
+    w = np.maximum(freq / freq.sum(), 1e-6) ** -power
     return torch.tensor(w / w.mean(), dtype=torch.float32)
 
 
@@ -116,7 +120,7 @@ def train_segmenter(data_dir: str | Path, out: str | Path, seg_cfg: SegmenterCon
         model.load_state_dict(ckpt["model"])
         opt.load_state_dict(ckpt["optimizer"])
         start, history = ckpt["epoch"], ckpt["history"]
-    weights = class_weights(data["seg"], seg_cfg.num_classes)
+    weights = class_weights(data["seg"], seg_cfg.num_classes, cfg.class_weight_power)
     steps_per_epoch = math.ceil(n / cfg.batch_size)
     total = cfg.epochs * steps_per_epoch
     rgb, depth, seg = torch.from_numpy(data["rgb"]), torch.from_numpy(data["depth"].astype(np.float32)), \

@@ -1,11 +1,11 @@
 """Segmentation uncertainty (paper Eqs. 6-9): K stochastic passes, mean softmax, entropy.
 
-The K passes combine Monte Carlo dropout (dropout layers active at test time) with
-test-time augmentation (horizontal flip, undone on the output, and colour jitter).
-For speed the K passes share ``n_aug`` distinct augmented inputs: the encoder runs once
-per augmented input and the dropout-bearing decoder runs K times (K / n_aug passes per
-input), all in one batched forward. Probabilities are averaged at the network's
-resolution and upsampled once.
+The K passes combine Monte Carlo dropout with test-time augmentation (horizontal flip,
+undone on the output, and colour jitter). For speed on a CPU the K passes share
+``n_aug`` distinct augmented inputs: encoder and decoder run once per augmented input,
+and the K passes differ by their dropout mask at the classifier's input (last-layer MC
+dropout: K / n_aug masks per input), all batched. Probabilities are averaged at the
+network's resolution and upsampled once.
 """
 
 from __future__ import annotations
@@ -35,9 +35,6 @@ class UncertainSegmenter:
         if k < 1 or n_aug < 1 or n_aug > k:
             raise ValueError(f"need 1 <= n_aug <= k, got k={k}, n_aug={n_aug}")
         self.model, self.k, self.n_aug, self.jitter = model.eval(), k, n_aug, jitter
-        for m in model.modules():  # MC dropout: dropout stays stochastic, batch norm frozen
-            if isinstance(m, torch.nn.Dropout2d):
-                m.train()
         self.gen = torch.Generator().manual_seed(seed)
 
     def augment(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -58,10 +55,10 @@ class UncertainSegmenter:
     def probabilities(self, x: torch.Tensor) -> torch.Tensor:
         """x: (1, C, H, W) -> mean softmax (C, H, W) over the K passes (Eq. 7)."""
         xs, flips = self.augment(x)
-        feats = self.model.encode(xs)
+        trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
         reps = [self.k // self.n_aug + (1 if i < self.k % self.n_aug else 0) for i in range(self.n_aug)]
         index = torch.repeat_interleave(torch.arange(self.n_aug), torch.tensor(reps))
-        logits = self.model.decode([f[index] for f in feats])  # (K, C, h, w), dropout differs per pass
+        logits = self.model.classify(trunk[index], mc_dropout=True)  # (K, C, h, w): one dropout mask per pass
         pass_flip = flips[index]
         logits[pass_flip] = logits[pass_flip].flip(-1)  # undo the flip on the output
         probs = F.softmax(logits, dim=1).mean(dim=0, keepdim=True)
@@ -73,4 +70,5 @@ class UncertainSegmenter:
         d = None if depth is None else torch.as_tensor(depth)[None]
         x = frames_to_input(torch.as_tensor(rgb)[None], d, self.model.cfg.in_channels)
         probs = self.probabilities(x)
-        return probs.argmax(0).numpy(), normalised_entropy(probs).numpy(), probs.numpy()
+        p = probs.numpy()
+        return p.argmax(axis=0), normalised_entropy(probs).numpy(), p  # NumPy's argmax over the class axis is fast

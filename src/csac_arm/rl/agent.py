@@ -112,8 +112,9 @@ class Agent:
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.encoder_target = copy.deepcopy(self.encoder).requires_grad_(False) if self.encoder else None
         critic_params = list(self.critic.parameters()) + (list(self.encoder.parameters()) if self.encoder else [])
-        self.critic_opt = torch.optim.Adam(critic_params, lr=cfg.critic_lr)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
+        adam = dict(foreach=True)  # one multi-tensor kernel per step instead of one per parameter
+        self.critic_opt = torch.optim.Adam(critic_params, lr=cfg.critic_lr, **adam)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **adam)
         self.log_alpha = torch.tensor(np.log(cfg.init_alpha), dtype=torch.float32, device=self.device,
                                       requires_grad=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr)
@@ -172,7 +173,9 @@ class Agent:
         # --- actor (Eq. 25): alpha log pi - Q_r + lambda Q_c; features detached from the encoder
         feat_d = feat.detach()
         act, logp = self.actor(feat_d)
+        self.critic.requires_grad_(False)  # the actor's backward needs dQ/da, not the critics' weight grads
         q_pi = self.critic(feat_d, act)
+        self.critic.requires_grad_(True)
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
                                     q_pi[self.n_reward:] if cfg.method == "csac" else None, lam)

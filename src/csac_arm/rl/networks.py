@@ -30,15 +30,21 @@ class EnsembleLinear(nn.Module):
 
 
 class EnsembleLayerNorm(nn.Module):
-    """Layer normalisation with a separate affine per ensemble member."""
-
-    def __init__(self, members: int, dim: int):
-        super().__init__()
-        self.scale = nn.Parameter(torch.ones(members, 1, dim))
-        self.shift = nn.Parameter(torch.zeros(members, 1, dim))
+    """Layer normalisation of each member's features, without an affine: the next layer's
+    weights absorb any scale and shift, and two elementwise ops per layer are saved."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return F.layer_norm(x, x.shape[-1:]) * self.scale + self.shift
+        return F.layer_norm(x, x.shape[-1:])
+
+
+class SharedInputEnsembleLinear(EnsembleLinear):
+    """The first layer: every member sees the same input, so one (B, in) x (in, E * out)
+    matrix product replaces the batched product over E copies of the input."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # x: (B, in) -> (E, B, out)
+        e, d_in, d_out = self.weight.shape
+        w = self.weight.permute(1, 0, 2).reshape(d_in, e * d_out)
+        return (x @ w).view(x.shape[0], e, d_out).transpose(0, 1) + self.bias
 
 
 class EnsembleCritic(nn.Module):
@@ -47,10 +53,10 @@ class EnsembleCritic(nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, members: int, hidden=(256, 256), layer_norm: bool = True):
         super().__init__()
         layers, d = [], obs_dim + act_dim
-        for h in hidden:
-            layers += [EnsembleLinear(members, d, h)]
+        for i, h in enumerate(hidden):
+            layers += [(SharedInputEnsembleLinear if i == 0 else EnsembleLinear)(members, d, h)]
             if layer_norm:
-                layers += [EnsembleLayerNorm(members, h)]
+                layers += [EnsembleLayerNorm()]
             layers += [nn.ReLU()]
             d = h
         layers += [EnsembleLinear(members, d, 1)]
@@ -58,8 +64,7 @@ class EnsembleCritic(nn.Module):
         self.members = members
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        x = torch.cat([obs, act], dim=-1)
-        return self.net(x.unsqueeze(0).expand(self.members, *x.shape)).squeeze(-1)
+        return self.net(torch.cat([obs, act], dim=-1)).squeeze(-1)
 
 
 def mlp(d_in: int, hidden=(256, 256), layer_norm: bool = True) -> nn.Sequential:

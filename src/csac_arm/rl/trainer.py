@@ -205,7 +205,9 @@ class Trainer:
         vec, pts, mask = self.adapt(obs)
         return self.agent.act(vec, pts, mask)
 
-    def train(self) -> dict:
+    def train(self, stop_after: int | None = None) -> dict:
+        """Run to ``cfg.steps`` (resuming from the checkpoint if any). ``stop_after`` ends the
+        process-like run abruptly at that step, without saving (an interruption, for tests)."""
         cfg = self.cfg
         from torch.utils.tensorboard import SummaryWriter
 
@@ -222,6 +224,10 @@ class Trainer:
                    disable=not self.progress)
         try:
             while self.step < cfg.steps:
+                if stop_after is not None and self.step >= stop_after:
+                    bar.close()
+                    tb.close()
+                    return dict(step=self.step, episodes=self.episode, rows=self.rows, interrupted=True)
                 action = self._policy_action(obs)
                 next_obs, reward, term, trunc, info = self.env.step(to_env_action(action, self.act_low, self.act_high))
                 cost = float(info.get("cost", 0.0))

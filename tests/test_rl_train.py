@@ -1,0 +1,65 @@
+"""Training runs end to end, checkpoints resume exactly, bad checkpoints fail clearly."""
+
+import numpy as np
+import pytest
+import torch
+
+from csac_arm.rl.agent import AgentConfig
+from csac_arm.rl.trainer import Trainer, TrainConfig
+
+
+def tiny(task="open-drawer", obs="state", method="csac", steps=300, **kw):
+    encoder = "shared" if obs in ("points-gt", "points") else "none"
+    return TrainConfig(task=task, obs=obs, steps=steps, start_steps=100, update_after=100, batch_size=64,
+                       eval_every=0, checkpoint_every=100, **kw,
+                       agent=AgentConfig(method=method, encoder=encoder, hidden=(64, 64)))
+
+
+def test_resume_gives_the_same_numbers(tmp_path):
+    full = Trainer(tiny(steps=300), tmp_path / "full", progress=False)
+    full.train()
+    part = Trainer(tiny(steps=300), tmp_path / "part", progress=False)
+    assert part.train(stop_after=250)["interrupted"]  # last checkpoint: the episode end at step 200
+    resumed = Trainer(tiny(steps=300), tmp_path / "part", progress=False)
+    assert resumed.step == 200
+    resumed.train()
+    for a, b in zip(full.agent.actor.parameters(), resumed.agent.actor.parameters()):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    assert full.agent.lam == resumed.agent.lam
+    assert [r["ret"] for r in full.rows] == [r["ret"] for r in resumed.rows]
+    drop = lambda rows: [{k: v for k, v in r.items() if k != "updates_per_s"} for r in rows]  # noqa: E731  (timing)
+    assert drop(full.rows) == drop(resumed.rows)
+
+
+def test_corrupt_or_mismatched_checkpoint(tmp_path):
+    Trainer(tiny(steps=200), tmp_path / "run", progress=False).train()
+    with pytest.raises(ValueError, match="another config"):
+        Trainer(tiny(steps=200, seed=1), tmp_path / "run", progress=False)
+    (tmp_path / "run" / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="corrupt"):
+        Trainer(tiny(steps=200), tmp_path / "run", progress=False)
+
+
+def test_run_folder_has_config_commit_and_logs(tmp_path):
+    import json
+
+    Trainer(tiny(method="sac-penalty", steps=200), tmp_path / "r", progress=False).train()
+    saved = json.loads((tmp_path / "r" / "config.json").read_text())
+    assert saved["config"]["agent"]["method"] == "sac-penalty" and len(saved["git_commit"]) >= 7
+    header = (tmp_path / "r" / "progress.csv").read_text().splitlines()[0].split(",")
+    for col in ("ret", "ep_cost", "ep_energy", "success", "lam", "theta", "alpha", "loss_actor",
+                "loss_reward_critic", "loss_cost_critic", "updates_per_s"):
+        assert col in header
+    assert any((tmp_path / "r" / "tb").iterdir())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["open-door", "open-drawer", "turn-valve"])
+@pytest.mark.parametrize("obs", ["state", "points-gt", "points"])
+def test_csac_smoke(tmp_path, task, obs):
+    trainer = Trainer(tiny(task=task, obs=obs, steps=250), tmp_path / "run", progress=False)
+    res = trainer.train()
+    assert res["step"] == 250 and (tmp_path / "run" / "checkpoint.pt").exists()
+    train_rows = [r for r in res["rows"] if r["kind"] == "train"]
+    assert train_rows and all(np.isfinite(r["ret"]) and r["ep_cost"] >= 0 for r in train_rows)
+    assert np.isfinite(trainer.agent.lam)
