@@ -106,19 +106,28 @@ class PartPointSampler:
             return np.linspace(0, m - 1, n).round().astype(int)
         if method == "fps":
             return farthest_point_indices(pts[idx], n, self.rng)
-        w = np.exp(unc[idx] - unc[idx].max())  # softmax, stabilised (Eq. 10)
-        if part in self.queue:
-            w *= frame_consistency_weights(ref[idx], self.queue[part], self.cfg.k_fc)
-        total = w.sum()
-        p = w / total if total > 0 and np.isfinite(total) else None
-        return self.rng.choice(m, size=n, replace=m < n, p=p)
+        log_w = unc[idx] - unc[idx].max()  # log of softmax(U), up to a constant (Eq. 10)
+        if part in self.queue:  # log2 w_fc = -k_fc d (Eqs. 11-13), in natural log
+            log_w = log_w - self.cfg.k_fc * np.log(2.0) * queue_distances(ref[idx], self.queue[part])
+        if m < n:
+            p = np.exp(log_w - log_w.max())
+            return self.rng.choice(m, size=n, replace=True, p=p / p.sum())
+        # n draws without replacement, each proportional to w: the n largest log w + Gumbel
+        # noise (Efraimidis-Spirakis); O(M), where Generator.choice(p=..., replace=False) is not
+        keys = log_w + self.rng.gumbel(size=m)
+        return np.argpartition(-keys, n - 1)[:n]
+
+
+def queue_distances(points: np.ndarray, queue: np.ndarray) -> np.ndarray:
+    """d (M,) of Eq. 11: distance of each point (M, 3) to its nearest queue point (Q, 3)."""
+    # ||p - q||^2 = ||p||^2 + ||q||^2 - 2 p.q: one (M, Q) matrix product, no (M, Q, 3) temporary
+    d2 = (points**2).sum(1)[:, None] + (queue**2).sum(1)[None, :] - 2.0 * points @ queue.T
+    return np.sqrt(np.maximum(d2.min(axis=1), 0.0))
 
 
 def frame_consistency_weights(points: np.ndarray, queue: np.ndarray, k_fc: float) -> np.ndarray:
-    """w_fc = 2 ** (-k_fc * d), d the distance of each point (M, 3) to its nearest queue point (Q, 3)."""
-    # ||p - q||^2 = ||p||^2 + ||q||^2 - 2 p.q: one (M, Q) matrix product, no (M, Q, 3) temporary
-    d2 = (points**2).sum(1)[:, None] + (queue**2).sum(1)[None, :] - 2.0 * points @ queue.T
-    return np.exp2(-k_fc * np.sqrt(np.maximum(d2.min(axis=1), 0.0)))
+    """w_fc = 2 ** (-k_fc * d) (Eq. 12)."""
+    return np.exp2(-k_fc * queue_distances(points, queue))
 
 
 def farthest_point_indices(points: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
