@@ -151,9 +151,8 @@ class ArmTaskEnv(gym.Env):
         self._steps = 0
         self._progress = self._compute_progress()
         self._needs_reset = False
-        self._episode = dict(instance=obj.name, pose=(float(x), float(y), float(yaw)), q0=float(q0))
         self._last_obs = self._observe()
-        return self._last_obs, {"object": obj.name, "pose": self._episode["pose"], "q0": float(q0)}
+        return self._last_obs, {"object": obj.name, "pose": (float(x), float(y), float(yaw)), "q0": float(q0)}
 
     # ------------------------------------------------------------------ step
     def _check_action(self, action) -> np.ndarray:

@@ -113,21 +113,6 @@ def git_commit() -> str:
         return "unknown"
 
 
-def config_to_dict(cfg: TrainConfig) -> dict:
-    return asdict(cfg)
-
-
-def config_from_dict(d: dict) -> TrainConfig:
-    d = dict(d)
-    agent = dict(d.pop("agent", {}))
-    for k in ("hidden", "pid_gains"):
-        if k in agent:
-            agent[k] = tuple(agent[k])
-    if "budget" in agent:
-        agent["budget"] = tuple(tuple(x) for x in agent["budget"])
-    return TrainConfig(**d, agent=AgentConfig(**agent))
-
-
 class Trainer:
     def __init__(self, cfg: TrainConfig, out: str | Path, progress: bool = True):
         self.cfg, self.out, self.progress = cfg, Path(out), progress
@@ -156,10 +141,10 @@ class Trainer:
         cfg_path = self.out / "config.json"
         if cfg_path.exists():
             saved = json.loads(cfg_path.read_text())["config"]
-            if saved != json.loads(json.dumps(config_to_dict(self.cfg))):
+            if saved != json.loads(json.dumps(asdict(self.cfg))):
                 raise ValueError(f"{self.out} holds a run with another config; use another --out "
                                  f"(saved: {saved})")
-        atomic_write_json(cfg_path, dict(config=config_to_dict(self.cfg), git_commit=git_commit()))
+        atomic_write_json(cfg_path, dict(config=asdict(self.cfg), git_commit=git_commit()))
         if not self.ckpt_path.exists():
             return
         try:
@@ -181,7 +166,7 @@ class Trainer:
                      step=self.step, episode=self.episode, rows=self.rows, recent_costs=self.recent_costs,
                      next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state,
                      torch_rng=torch.get_rng_state(), env_rng=self.env.unwrapped.np_random.bit_generator.state,
-                     config=config_to_dict(self.cfg))
+                     config=asdict(self.cfg))
         buf = io.BytesIO()
         torch.save(state, buf)
         atomic_write_bytes(self.ckpt_path, buf.getvalue())
