@@ -111,7 +111,7 @@ def cmd_train(args) -> int:
                         else AgentConfig().budget)
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
                       eval_every=args.eval_every, eval_episodes=args.eval_episodes,
-                      checkpoint_every=args.checkpoint_every, agent=agent)
+                      checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps, agent=agent)
     out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
     res = Trainer(cfg, out).train()
     evals = [r for r in res["rows"] if r["kind"] == "eval"]
@@ -120,6 +120,22 @@ def cmd_train(args) -> int:
         e = evals[-1]
         print(f"last evaluation ({cfg.eval_episodes} held-out episodes): success {100 * e['eval_success_rate']:.0f} %, "
               f"return {e['eval_ret']:.1f}, energy {e['eval_energy']:.2f}")
+    return 0
+
+
+def cmd_demos(args) -> int:
+    from .rl.demos import collect_demos, save_demos
+    from .rl.trainer import TrainConfig, make_env_for
+
+    cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, seed=args.seed)
+    env = make_env_for(cfg, "train")
+    demos = collect_demos(env, args.episodes, noise=args.noise, seed=args.seed)
+    out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
+    meta = dict(task=args.task, obs=args.obs, control_mode=args.control_mode, episodes=args.episodes,
+                noise=args.noise, seed=args.seed, obs_dim=int(demos["obs"].shape[1]))
+    save_demos(out, demos, meta)
+    print(f"{out}: {len(demos['reward'])} transitions from {args.episodes} episodes, "
+          f"success {100 * demos['success'].mean():.0f} %, mean per-step cost {demos['cost'].mean():.4f}")
     return 0
 
 
@@ -159,7 +175,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-every", type=int, default=10_000)
     p.add_argument("--eval-episodes", type=int, default=10)
     p.add_argument("--checkpoint-every", type=int, default=5_000)
+    p.add_argument("--demos", default=None, help="demonstration file from `csac-arm demos` (half of each batch)")
+    p.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning warm start steps on the demos")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("demos", help="scripted-oracle demonstrations (with action noise) for demo-seeded training")
+    p.add_argument("--task", default="open-door")
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian noise on the oracle's actions")
+    p.add_argument("--obs", default="state", choices=["state", "points-gt-frozen", "points-frozen"])
+    p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=cmd_demos)
 
     perception = sub.add_parser("perception", help="segmentation data, training and evaluation")
     psub = perception.add_subparsers(dest="perception_command", required=True)

@@ -27,6 +27,7 @@ from ..common.io import atomic_write_bytes, atomic_write_json
 from ..common.seeding import seed_everything
 from .agent import Agent, AgentConfig, DivergenceError
 from .buffer import ObsAdapter, ReplayBuffer
+from .demos import load_demos, mixed_batch
 
 OBS_KINDS = ("state", "points-gt", "points", "points-gt-frozen", "points-frozen")
 
@@ -67,6 +68,12 @@ class TrainConfig:
     """Checkpoint at the first episode end after every this many steps."""
     save_buffer: bool = True
     """Keep the replay buffer in the checkpoint (exact resume; larger file)."""
+    demos: str | None = None
+    """Demonstration file (`csac-arm demos`): minibatches are drawn demo_fraction from it."""
+    demo_fraction: float = 0.5
+    """Share of each minibatch drawn from the demonstrations (symmetric sampling: 0.5)."""
+    bc_steps: int = 0
+    """Behaviour-cloning warm start of the actor on the demonstrations (gradient steps)."""
     agent: AgentConfig = field(default_factory=AgentConfig)
     """The algorithm."""
 
@@ -75,6 +82,8 @@ class TrainConfig:
             raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
             raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
+        if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0:
+            raise ValueError(f"need 0 <= demo_fraction < 1 and bc_steps >= 0, got {self.demo_fraction}, {self.bc_steps}")
 
 
 def make_env_for(cfg: TrainConfig, split: str = "train"):
@@ -125,6 +134,7 @@ class Trainer:
         self.act_low, self.act_high = self.env.action_space.low, self.env.action_space.high
         self.agent = Agent(self.adapt.dim, act_dim, cfg.agent, self.adapt.points_shape, total_steps=cfg.steps)
         self.buffer = ReplayBuffer(cfg.buffer_size, self.adapt.dim, act_dim, self.adapt.points_shape)
+        self.demos = load_demos(cfg.demos, self.adapt.dim, act_dim)[0] if cfg.demos else None
         self.rng = np.random.default_rng(cfg.seed)
         self.step, self.episode, self.rows = 0, 0, []
         self.recent_costs: list[float] = []
@@ -197,6 +207,8 @@ class Trainer:
         from torch.utils.tensorboard import SummaryWriter
 
         tb = SummaryWriter(self.out / "tb", purge_step=self.step)
+        if self.step == 0 and self.demos is not None and cfg.bc_steps > 0:
+            behaviour_cloning(self.agent, self.demos, cfg.bc_steps, cfg.batch_size, self.rng)
         if self.step == 0:
             obs, _ = self.env.reset(seed=cfg.seed)
         else:  # resume at the episode boundary the checkpoint was taken at
@@ -228,8 +240,9 @@ class Trainer:
                 if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
                     t0 = time.perf_counter()
                     for _ in range(cfg.updates_per_step):
-                        last = self.agent.update(self.buffer.sample(cfg.batch_size, self.rng, self.agent.device),
-                                                 self.step)
+                        batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng,
+                                            self.agent.device)
+                        last = self.agent.update(batch, self.step)
                     t_updates += time.perf_counter() - t0
                     updates += cfg.updates_per_step
                 bar.update(1)
@@ -279,6 +292,20 @@ class Trainer:
             if np.isfinite(v):
                 tb.add_scalar(f"eval/{k}", v, self.step)
         return res
+
+
+def behaviour_cloning(agent: Agent, demos: ReplayBuffer, steps: int, batch_size: int, rng) -> float:
+    """Warm start: regress the actor's deterministic action onto the demonstrated ones."""
+    opt = torch.optim.Adam(agent.actor.parameters(), lr=agent.cfg.actor_lr)
+    loss = torch.zeros(())
+    for _ in range(steps):
+        b = demos.sample(batch_size, rng, agent.device)
+        act, _ = agent.actor(b.obs, deterministic=True)
+        loss = ((act - b.act) ** 2).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    return float(loss.detach())
 
 
 def to_env_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:

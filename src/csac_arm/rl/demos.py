@@ -1,0 +1,90 @@
+"""Demonstrations from the scripted oracle, for demonstration-seeded off-policy training.
+
+``collect_demos`` rolls the oracle out on training instances with Gaussian action
+noise (for diversity) through the same env and observation pipeline a run trains on,
+and stores flat transitions with reward and cost. ``mixed_batch`` draws a minibatch
+half from the demonstrations and half from online data (symmetric sampling, as in
+RLPD, Ball et al. 2023); every method sees the same batches, cost critics and
+multiplier included.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..common.io import atomic_write_bytes
+from ..envs.oracle import ScriptedOracle
+from .buffer import Batch, ObsAdapter, ReplayBuffer
+
+
+def collect_demos(env, episodes: int, noise: float = 0.1, seed: int = 0, progress: bool = True) -> dict:
+    """Transitions of ``episodes`` noisy oracle episodes: arrays obs, act, reward, cost,
+    next_obs, done, plus the per-episode success flags."""
+    adapt = ObsAdapter(env.observation_space)
+    if adapt.points_shape is not None:
+        raise ValueError("demonstrations are stored as flat observations: use obs 'state' or a '-frozen' kind")
+    rng = np.random.default_rng(seed)
+    oracle = ScriptedOracle()
+    rows = {k: [] for k in ("obs", "act", "reward", "cost", "next_obs", "done")}
+    successes = []
+    for ep in tqdm(range(episodes), desc="demos", unit="ep", disable=not progress):
+        obs, _ = env.reset(seed=seed + ep)
+        oracle.reset(env)
+        success = False
+        while True:
+            a = np.clip(oracle.act(obs) + noise * rng.normal(size=env.action_space.shape), -1, 1).astype(np.float32)
+            nxt, r, term, trunc, info = env.step(a)
+            for k, v in zip(rows, (adapt(obs)[0], a, r, info["cost"], adapt(nxt)[0], term)):
+                rows[k].append(v)
+            success = success or bool(info.get("success"))
+            obs = nxt
+            if term or trunc:
+                break
+        successes.append(success)
+    out = {k: np.asarray(v, dtype=np.float32) for k, v in rows.items()}
+    out["success"] = np.asarray(successes)
+    return out
+
+
+def save_demos(path: str | Path, demos: dict, meta: dict) -> Path:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **demos, meta=json.dumps(meta))
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def load_demos(path: str | Path, obs_dim: int, act_dim: int) -> tuple[ReplayBuffer, dict]:
+    """A replay buffer holding the demonstrations of ``path``; checks they fit the run."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"demonstration file {path} not found: make it with `csac-arm demos`")
+    try:
+        with np.load(path) as z:
+            d = {k: z[k] for k in z.files}
+        meta = json.loads(str(d.pop("meta")))
+    except Exception as err:
+        raise ValueError(f"demonstration file {path} is corrupt ({err}); re-make it with `csac-arm demos`") from err
+    if d["obs"].shape[1] != obs_dim or d["act"].shape[1] != act_dim:
+        raise ValueError(f"demonstrations in {path} have obs {d['obs'].shape[1]} / act {d['act'].shape[1]}, "
+                         f"the run needs {obs_dim} / {act_dim} (made for {meta})")
+    n = len(d["reward"])
+    buf = ReplayBuffer(n, obs_dim, act_dim)
+    buf.obs[:], buf.next_obs[:], buf.act[:] = d["obs"], d["next_obs"], d["act"]
+    buf.reward[:], buf.cost[:], buf.done[:] = d["reward"], d["cost"], d["done"]
+    buf.size, buf.pos = n, 0
+    return buf, meta
+
+
+def mixed_batch(online: ReplayBuffer, demos: ReplayBuffer | None, n: int, demo_fraction: float,
+                rng: np.random.Generator, device="cpu") -> Batch:
+    """n transitions: round(n * demo_fraction) from the demonstrations, the rest online."""
+    if demos is None or demo_fraction <= 0:
+        return online.sample(n, rng, device)
+    n_demo = int(round(n * demo_fraction))
+    a, b = demos.sample(n_demo, rng, device), online.sample(n - n_demo, rng, device)
+    return Batch(*(None if x is None else torch.cat([x, y]) for x, y in zip(a, b)))
