@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -91,6 +90,9 @@ def cmd_eval_seg(args) -> int:
 def cmd_pretrain(args) -> int:
     from .perception.pretrain import PretrainConfig, pretrain_encoder
 
+    from .perception.pretrain import DEFAULT_ENCODER
+
+    args.out = args.out or str(DEFAULT_ENCODER)
     res = pretrain_encoder(args.out, PretrainConfig(episodes=args.episodes, epochs=args.epochs, seed=args.seed))
     print(f"encoder {args.out}: {res['train_frames']} training frames, {res['test_frames']} held-out frames")
     for split in ("train", "test"):
@@ -215,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/seg")
     p.set_defaults(func=cmd_eval_seg)
     p = psub.add_parser("pretrain", help="pretrain the frozen PointNet encoder on privileged-state regression")
-    p.add_argument("--out", default="src/csac_arm/perception/weights/pointnet_encoder.pt")
+    p.add_argument("--out", default=None, help="default: the shipped file in src/csac_arm/perception/weights/")
     p.add_argument("--episodes", type=int, default=40, help="noisy oracle episodes per task (training instances)")
     p.add_argument("--epochs", type=int, default=60)
     p.add_argument("--seed", type=int, default=0)

@@ -30,7 +30,7 @@ from gymnasium import spaces
 from ..common.config import RewardScales, TaskConfig
 from . import kinematics, robot
 from .objects import PART_CLASSES, ArticulatedObject, draw_instance, make_object
-from .camera import PartCamera
+from .camera import PartCamera, cheap_gl
 from .scene import Scene, compile_scene
 
 OBS_MODES = ("proprio", "state", "rgbd")
@@ -130,9 +130,8 @@ class ArmTaskEnv(gym.Env):
         obj = self._select_object(options)
         self._load(obj)
         sc, m, d, rng, cfg = self.scene, self.scene.model, self.data, self.np_random, self.cfg
-        px = cfg_range(cfg, "pose_x", self.pose_x)
-        x, y = rng.uniform(*px), rng.uniform(*cfg_range(cfg, "pose_y", self.pose_y))
-        yaw = rng.uniform(*cfg_range(cfg, "pose_yaw", self.pose_yaw))
+        x, y = rng.uniform(*(cfg.pose_x or self.pose_x)), rng.uniform(*(cfg.pose_y or self.pose_y))
+        yaw = rng.uniform(*(cfg.pose_yaw or self.pose_yaw))
         m.body_pos[sc.root_body] = [x, y, 0.0]
         m.body_quat[sc.root_body] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
         mujoco.mj_resetData(m, d)
@@ -362,9 +361,7 @@ class ArmTaskEnv(gym.Env):
         key = (self.scene.obj.name, "scene")
         r = self._renderers.get(key)
         if r is None:
-            r = mujoco.Renderer(self.scene.model, self.cfg.render_height, self.cfg.render_width)
-            r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-            r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            r = cheap_gl(mujoco.Renderer(self.scene.model, self.cfg.render_height, self.cfg.render_width))
             self._cache_renderer(key, r)
         self._renderers.move_to_end(key)
         r.update_scene(self.data, camera=self.scene.scene_camera)
@@ -375,7 +372,3 @@ class ArmTaskEnv(gym.Env):
             r.close()
         self._renderers.clear()
 
-
-def cfg_range(cfg: TaskConfig, name: str, default: tuple[float, float]) -> tuple[float, float]:
-    value = getattr(cfg, name, None)
-    return default if value is None else value

@@ -13,18 +13,23 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-_FAST_FIELDS = ("_rect", "_scene", "_mjr_context", "_gl_context", "_model")
+_FAST_FIELDS = ("_rect", "_scene", "_mjr_context", "_gl_context")
+
+
+def cheap_gl(renderer: mujoco.Renderer) -> mujoco.Renderer:
+    """No shadows, reflections or skybox (multisampling is off in the model: offsamples=0)."""
+    flags = renderer.scene.flags
+    flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+    flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+    flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+    return renderer
 
 
 class PartCamera:
     """Renders one camera of a model; ``geom_part`` maps geom id -> part class id."""
 
     def __init__(self, model: mujoco.MjModel, height: int, width: int, geom_part: np.ndarray, other: int):
-        self.renderer = mujoco.Renderer(model, height, width)
-        flags = self.renderer.scene.flags
-        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
+        self.renderer = cheap_gl(mujoco.Renderer(model, height, width))
         self.geom_part, self.other = geom_part, other
         self.fast = all(hasattr(self.renderer, f) for f in _FAST_FIELDS)
         extent = model.stat.extent

@@ -79,3 +79,20 @@ def tool_rotation(approach: np.ndarray, finger_axis: np.ndarray) -> np.ndarray:
     x = finger_axis - np.dot(finger_axis, z) * z
     x = x / np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
+
+
+def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix (3, 3) of ``angle`` about the unit ``axis``."""
+    quat = np.empty(4)
+    mujoco.mju_axisAngle2Quat(quat, axis, angle)
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
+
+
+def axis_rotation_vec(vec: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (axis times angle)."""
+    angle = float(np.linalg.norm(vec))
+    if angle < 1e-12:
+        return np.eye(3)
+    return axis_rotation(vec / angle, angle)

@@ -39,14 +39,6 @@ MAX_REGRASPS = 2
 LOST_STEPS = 2  # steps without a pad on the part before the grasp counts as lost
 
 
-def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    quat = np.empty(4)
-    mujoco.mju_axisAngle2Quat(quat, axis, angle)
-    mat = np.empty(9)
-    mujoco.mju_quat2Mat(mat, quat)
-    return mat.reshape(3, 3)
-
-
 class ScriptedOracle:
     """Call ``reset(env)`` after each env reset, then ``act()`` each step."""
 
@@ -91,9 +83,9 @@ class ScriptedOracle:
         approach axis (z) tilts downwards (both are symmetry axes of the grasp)."""
         k = 0 if abs(rot[2, 0]) < abs(rot[2, 1]) else 1
         axis = rot[:, k]
-        turned = axis_rotation(axis, pitch) @ rot
+        turned = kinematics.axis_rotation(axis, pitch) @ rot
         if turned[2, 2] > rot[2, 2] and pitch > 0:
-            turned = axis_rotation(axis, -pitch) @ rot
+            turned = kinematics.axis_rotation(axis, -pitch) @ rot
         return turned
 
     def _grasp_pose(self, back: float) -> tuple[np.ndarray, np.ndarray]:
@@ -114,7 +106,7 @@ class ScriptedOracle:
         axis, anchor = d.xaxis[sc.obj_joint].copy(), d.xanchor[sc.obj_joint].copy()
         if not sc.hinge:
             return pos + delta * axis, rot
-        turn = axis_rotation(axis, delta)
+        turn = kinematics.axis_rotation(axis, delta)
         return anchor + turn @ (pos - anchor), turn @ rot
 
     # ------------------------------------------------------------------ planning
@@ -303,7 +295,7 @@ class ScriptedOracle:
         pos, rot = self._moved_pose(*self._tool_frame(), delta)
         site_pos, site_rot = self._moved_pose(*self._grasp_pose(0.0), delta)
         pos = pos + SITE_BLEND * (site_pos - pos)
-        rot = axis_rotation_vec(SITE_BLEND * kinematics.orientation_error(site_rot, rot)) @ rot
+        rot = kinematics.axis_rotation_vec(SITE_BLEND * kinematics.orientation_error(site_rot, rot)) @ rot
         return self._track(pos, rot, 1.0, self._path_config(q + delta))
 
     def act(self, obs=None) -> np.ndarray:
@@ -328,14 +320,6 @@ class ScriptedOracle:
             self._start()
             return self.act(obs)
         return self._operate()
-
-
-def axis_rotation_vec(vec: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a rotation vector (axis times angle)."""
-    angle = float(np.linalg.norm(vec))
-    if angle < 1e-12:
-        return np.eye(3)
-    return axis_rotation(vec / angle, angle)
 
 
 def run_oracle_episode(env, seed: int | None = None, options: dict | None = None, oracle: ScriptedOracle | None = None,

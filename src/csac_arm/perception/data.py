@@ -24,8 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..common.io import atomic_write_bytes
-from ..envs import TASKS, make_env
-from ..envs import kinematics, robot
+from ..envs import kinematics, make_env, robot
 from ..envs.objects import CATEGORIES, SAMPLE_MIN_ID, TEST_IDS, TRAIN_IDS
 
 TASK_OF = {"door": "open-door", "drawer": "open-drawer", "valve": "turn-valve"}
@@ -161,6 +160,3 @@ def load_shards(folder: str | Path) -> dict[str, np.ndarray]:
         except Exception as err:
             raise ValueError(f"shard {f} is unreadable ({err}); delete it and re-run make-data") from err
     return {k: np.concatenate(v) for k, v in parts.items()}
-
-
-__all__ = ["SceneSampler", "load_shards", "make_data", "TASKS"]

@@ -24,12 +24,12 @@ from ..common.io import atomic_write_bytes
 from ..common.seeding import seed_everything
 from ..envs import TASKS, make_env
 from ..envs.oracle import ScriptedOracle
+from . import WEIGHTS_DIR
 from .lifting import from_world
 from .pointnet import PointNet
 from .sampling import SamplerConfig
 from .wrapper import PartPointCloudWrapper
 
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 DEFAULT_ENCODER = WEIGHTS_DIR / "pointnet_encoder.pt"
 TARGET_NAMES = ("grasp_x", "grasp_y", "grasp_z", "anchor_x", "anchor_y", "anchor_z", "axis_x", "axis_y", "axis_z",
                 "progress")

@@ -12,7 +12,6 @@ predictions over RGB frames.
 from __future__ import annotations
 
 import io
-import json
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -26,10 +25,10 @@ from tqdm import tqdm
 from ..common.io import atomic_write_bytes, atomic_write_json
 from ..common.seeding import seed_everything
 from ..envs.objects import PART_CLASSES
+from . import WEIGHTS_DIR
 from .data import load_shards
 from .segmenter import PartSegmenter, SegmenterConfig, frames_to_input
 
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "segmenter.pt"
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from ..envs.base import ArmTaskEnv
+from ..envs.base import DEPTH_FAR, ArmTaskEnv
 from ..envs.objects import PART_CLASSES
 from .lifting import from_world, lift, pixel_rays, to_world
 from .sampling import PartPointSampler, SamplerConfig
@@ -77,8 +77,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         cam_pos, cam_rot = d.cam_xpos[sc.hand_camera], d.cam_xmat[sc.hand_camera].reshape(3, 3)
         world = to_world(cam_pts, cam_pos, cam_rot)  # the queue lives in the world frame: the hand moves
         tool = from_world(world, d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3))
-        far = depth >= 0.999 * depth.max() if depth.max() > 2.0 else np.zeros_like(depth, dtype=bool)
-        labels = np.where(far, len(PART_CLASSES) - 1, labels)  # background never counts as a part
+        labels = np.where(depth >= DEPTH_FAR, len(PART_CLASSES) - 1, labels)  # background never counts as a part
         feats, present = self.sampler.sample(tool, labels, unc, consistency_points=world)
         np.clip(feats[:, :3], -POINT_RANGE, POINT_RANGE, out=feats[:, :3])
         return feats, present

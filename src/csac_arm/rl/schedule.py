@@ -28,8 +28,3 @@ class BudgetSchedule:
     def __call__(self, step: int) -> float:
         return self.values[bisect.bisect_right(self.starts, step) - 1]
 
-    @classmethod
-    def scaled(cls, points, run_steps: int, reference_steps: float = 1.2e6) -> "BudgetSchedule":
-        """The schedule with its starts scaled by run_steps / reference_steps (when shorter)."""
-        factor = min(1.0, run_steps / reference_steps)
-        return cls([(s * factor, t) for s, t in points])
