@@ -134,10 +134,36 @@ def cmd_demos(args) -> int:
     demos = collect_demos(env, args.episodes, noise=args.noise, seed=args.seed)
     out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
     meta = dict(task=args.task, obs=args.obs, control_mode=args.control_mode, episodes=args.episodes,
-                noise=args.noise, seed=args.seed, obs_dim=int(demos["obs"].shape[1]))
+                noise=args.noise, seed=args.seed, obs_dim=int(demos["obs"].shape[1]),
+                energy_beta=float(env.unwrapped.cfg.energy_beta))
     save_demos(out, demos, meta)
     print(f"{out}: {len(demos['reward'])} transitions from {args.episodes} episodes, "
           f"success {100 * demos['success'].mean():.0f} %, mean per-step cost {demos['cost'].mean():.4f}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from .common.io import atomic_write_json
+    from .experiments.evaluate import evaluate_checkpoint, format_table
+
+    res = evaluate_checkpoint(args.checkpoint, episodes=args.episodes, split=args.split, seed=args.seed,
+                              per_episode=True)
+    res["name"] = f"{res['method']} ({res['task']})"
+    print(format_table([res]))
+    out = args.json or str(Path(args.checkpoint).with_suffix("")) + f"-eval-{args.split}.json"
+    atomic_write_json(out, res)
+    print(f"metrics: {out}")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .experiments.grid import load_experiment, run_grid
+
+    exp = load_experiment(args.config)
+    runs = args.runs or f"runs/{exp.name}"
+    i, n = (int(x) for x in args.shard.split("/"))
+    res = run_grid(exp, runs, backend=args.backend, address=args.address, shard=(i, n))
+    print(f"{len(res)} trials finished in {runs}; `csac-arm report {runs}` writes the tables and figures")
     return 0
 
 
@@ -180,6 +206,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", default=None, help="demonstration file from `csac-arm demos` (half of each batch)")
     p.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning warm start steps on the demos")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
+    p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--split", default="test", choices=["train", "test", "sample"])
+    p.add_argument("--seed", type=int, default=0, help="episode seeds seed, seed + 1, ...")
+    p.add_argument("--json", default=None, help="output file (default: beside the checkpoint)")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("reproduce", help="the grid tasks x methods x seeds of a config file (resumable)")
+    p.add_argument("--config", required=True, help="experiment config, e.g. configs/cpu.json or configs/paper.json")
+    p.add_argument("--runs", default=None, help="runs folder (default runs/NAME)")
+    p.add_argument("--backend", default="ray", choices=["ray", "local"],
+                   help="ray: Ray Tune trials (a local Ray instance, or --address); local: one after another")
+    p.add_argument("--address", default=None, help="Ray cluster address (default: start a local instance)")
+    p.add_argument("--shard", default="0/1", help="local backend: run trials i, i+n, ... of the grid (i/n)")
+    p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("demos", help="scripted-oracle demonstrations (with action noise) for demo-seeded training")
     p.add_argument("--task", default="open-door")

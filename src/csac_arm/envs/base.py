@@ -46,6 +46,10 @@ class ArmTaskEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     category: ClassVar[str] = ""
     default_reward: ClassVar[RewardScales] = RewardScales()
+    # Energy scale beta of the cost, per task: chosen so that the noisy oracle demonstrations'
+    # mean per-step cost is 0.07, above the paper's theta_0 = 0.06 and 1.56x its final 0.045
+    # (the measurement is in results/calibration/beta.json; see README "Calibration").
+    default_energy_beta: ClassVar[float] = 0.05
     # Per-episode object pose ranges: x of the object frame (m), y (m), yaw (rad).
     pose_x: ClassVar[tuple[float, float]] = (0.85, 0.95)
     pose_y: ClassVar[tuple[float, float]] = (-0.1, 0.1)
@@ -63,7 +67,7 @@ class ArmTaskEnv(gym.Env):
         if split not in ("train", "test", "sample"):
             raise ValueError(f"unknown split {split!r}; known: train, test, sample")
         if config is None:
-            config = TaskConfig(reward=self.default_reward)
+            config = TaskConfig(reward=self.default_reward, energy_beta=self.default_energy_beta)
         if not isinstance(config, TaskConfig):
             raise ValueError(f"config must be a TaskConfig, got {type(config).__name__}")
         if objects is not None and not objects:

@@ -10,6 +10,7 @@ from .base import ArmTaskEnv
 
 
 class OpenDoorEnv(ArmTaskEnv):
+    default_energy_beta = 0.046  # calibrated: results/calibration/beta.json
     category = "door"
     pose_x = (0.86, 0.94)
     pose_y = (-0.08, 0.08)

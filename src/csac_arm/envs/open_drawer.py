@@ -10,6 +10,7 @@ from .base import ArmTaskEnv
 
 
 class OpenDrawerEnv(ArmTaskEnv):
+    default_energy_beta = 0.064  # calibrated: results/calibration/beta.json
     category = "drawer"
     pose_x = (0.88, 0.96)
     pose_y = (-0.08, 0.08)

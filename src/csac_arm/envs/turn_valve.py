@@ -12,6 +12,7 @@ from .base import ArmTaskEnv
 
 
 class TurnValveEnv(ArmTaskEnv):
+    default_energy_beta = 0.04  # calibrated: results/calibration/beta.json
     category = "valve"
     default_reward = RewardScales(grasp=0.0)
     pose_x = (0.80, 0.88)

@@ -51,6 +51,10 @@ class AgentConfig:
     """Layer normalisation in actor and critics."""
     penalty_weight: float = 1.0
     """'sac-penalty': weight w of the cost subtracted from the reward."""
+    bc_weight: float = 0.0
+    """Weight of a behaviour-cloning term on the demonstration rows of each batch in the
+    actor loss (TD3+BC, Fujimoto & Gu 2021); the RL part is then divided by the batch's
+    mean |Q_r| so that the weight does not depend on the reward scale. 0: plain Eq. 25."""
     multiplier: str = "dual"
     """'dual' (Eq. 26) or 'pid' (PID Lagrangian)."""
     lambda_init: float = 1.0
@@ -152,7 +156,9 @@ class Agent:
         return self.multiplier.value if self.cfg.method == "csac" else 0.0
 
     # ------------------------------------------------------------------ update
-    def update(self, b: Batch, step: int) -> dict[str, float]:
+    def update(self, b: Batch, step: int, actor: bool = True, n_demo: int = 0) -> dict[str, float]:
+        """One gradient step of every part on batch ``b``; ``actor=False`` updates the critics
+        (and their targets) only. The first ``n_demo`` rows are demonstrations (for bc_weight)."""
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         reward = b.reward - cfg.penalty_weight * b.cost if cfg.method == "sac-penalty" else b.reward
         feat = self._features(b.obs, b.points, b.mask)
@@ -169,6 +175,10 @@ class Agent:
         loss_q = losses.critic_loss(q[: self.n_reward], y_r)
         loss_qc = losses.critic_loss(q[self.n_reward:], y_c) if y_c is not None else torch.zeros((), device=q.device)
         self._step(self.critic_opt, loss_q + loss_qc, "critic", dict(reward_critic=loss_q, cost_critic=loss_qc))
+        if not actor:
+            with torch.no_grad():
+                torch._foreach_lerp_(self._target, self._online, cfg.tau)
+            return dict(loss_reward_critic=loss_q.item(), loss_cost_critic=loss_qc.item())
 
         # --- actor (Eq. 25): alpha log pi - Q_r + lambda Q_c; features detached from the encoder
         feat_d = feat.detach()
@@ -179,6 +189,10 @@ class Agent:
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
                                     q_pi[self.n_reward:] if cfg.method == "csac" else None, lam)
+        if cfg.bc_weight > 0 and n_demo > 0:
+            demo_act, _ = self.actor(feat_d[:n_demo], deterministic=True)
+            q_scale = q_pi[: self.n_reward].min(dim=0).values.abs().mean().detach().clamp_min(1e-6)
+            loss_pi = loss_pi / q_scale + cfg.bc_weight * losses.bc_loss(demo_act, b.act[:n_demo])
         self._step(self.actor_opt, loss_pi, "actor", dict(actor=loss_pi))
 
         # --- temperature

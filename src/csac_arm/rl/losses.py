@@ -44,3 +44,9 @@ def actor_loss(logp: torch.Tensor, q: torch.Tensor, alpha: float | torch.Tensor,
 def alpha_loss(log_alpha: torch.Tensor, logp: torch.Tensor, target_entropy: float) -> torch.Tensor:
     """SAC's temperature loss: -log_alpha E[log pi + target_entropy] (logp detached)."""
     return -(log_alpha * (logp.detach() + target_entropy)).mean()
+
+
+def bc_loss(act: torch.Tensor, demo_act: torch.Tensor) -> torch.Tensor:
+    """Behaviour cloning: mean squared distance of the policy's deterministic actions to the
+    demonstrated ones. act, demo_act: (B, A)."""
+    return ((act - demo_act) ** 2).sum(-1).mean()

@@ -93,3 +93,13 @@ class Actor(nn.Module):
         logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
         logp = logp - (2 * (math.log(2.0) - u - F.softplus(-2 * u))).sum(-1)
         return torch.tanh(u), logp
+
+    def log_prob(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """log pi(act | obs) (B,) of given actions in [-1, 1] (behaviour cloning by likelihood:
+        it fits the spread of the demonstrations as well as their mean)."""
+        h = self.body(obs)
+        mean, log_std = self.mean(h), self.log_std(h).clamp(LOG_STD_MIN, LOG_STD_MAX)
+        a = act.clamp(-1 + 1e-4, 1 - 1e-4)
+        u = torch.atanh(a)
+        logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+        return logp - torch.log1p(-a.pow(2)).sum(-1)

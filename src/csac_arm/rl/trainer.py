@@ -73,7 +73,12 @@ class TrainConfig:
     demo_fraction: float = 0.5
     """Share of each minibatch drawn from the demonstrations (symmetric sampling: 0.5)."""
     bc_steps: int = 0
-    """Behaviour-cloning warm start of the actor on the demonstrations (gradient steps)."""
+    """Behaviour-cloning warm start of the actor on the demonstrations (gradient steps,
+    maximum likelihood: the policy's spread is fitted as well as its mean)."""
+    critic_warmup: int = 0
+    """After the BC warm start, critic-only updates on demonstration batches (the actor,
+    temperature and multiplier held), so that the first actor updates follow a critic
+    that already values the cloned policy instead of a random one."""
     agent: AgentConfig = field(default_factory=AgentConfig)
     """The algorithm."""
 
@@ -82,8 +87,23 @@ class TrainConfig:
             raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
             raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
-        if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0:
-            raise ValueError(f"need 0 <= demo_fraction < 1 and bc_steps >= 0, got {self.demo_fraction}, {self.bc_steps}")
+        if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
+            raise ValueError(f"need 0 <= demo_fraction < 1, bc_steps >= 0 and critic_warmup >= 0, got "
+                             f"{self.demo_fraction}, {self.bc_steps}, {self.critic_warmup}")
+        if (self.bc_steps or self.critic_warmup) and not self.demos:
+            raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
+
+
+def train_config_from_dict(d: dict) -> TrainConfig:
+    """The TrainConfig a run saved (``asdict`` form, lists back to tuples)."""
+    d = dict(d)
+    agent = dict(d.pop("agent", {}))
+    for k in ("hidden", "pid_gains"):
+        if k in agent:
+            agent[k] = tuple(agent[k])
+    if "budget" in agent:
+        agent["budget"] = tuple(tuple(p) for p in agent["budget"])
+    return TrainConfig(agent=AgentConfig(**agent), **d)
 
 
 def make_env_for(cfg: TrainConfig, split: str = "train"):
@@ -134,7 +154,13 @@ class Trainer:
         self.act_low, self.act_high = self.env.action_space.low, self.env.action_space.high
         self.agent = Agent(self.adapt.dim, act_dim, cfg.agent, self.adapt.points_shape, total_steps=cfg.steps)
         self.buffer = ReplayBuffer(cfg.buffer_size, self.adapt.dim, act_dim, self.adapt.points_shape)
-        self.demos = load_demos(cfg.demos, self.adapt.dim, act_dim)[0] if cfg.demos else None
+        self.demos = None
+        if cfg.demos:
+            self.demos, meta = load_demos(cfg.demos, self.adapt.dim, act_dim)
+            beta = getattr(self.env.unwrapped, "cfg", None) and self.env.unwrapped.cfg.energy_beta
+            if beta is not None and meta.get("energy_beta", beta) != beta:
+                raise ValueError(f"demonstrations {cfg.demos} carry costs at energy_beta {meta['energy_beta']}, "
+                                 f"the run's env uses {beta}: re-make them with `csac-arm demos`")
         self.rng = np.random.default_rng(cfg.seed)
         self.step, self.episode, self.rows = 0, 0, []
         self.recent_costs: list[float] = []
@@ -207,8 +233,13 @@ class Trainer:
         from torch.utils.tensorboard import SummaryWriter
 
         tb = SummaryWriter(self.out / "tb", purge_step=self.step)
-        if self.step == 0 and self.demos is not None and cfg.bc_steps > 0:
-            behaviour_cloning(self.agent, self.demos, cfg.bc_steps, cfg.batch_size, self.rng)
+        if self.step == 0 and self.demos is not None:
+            if cfg.bc_steps > 0:
+                behaviour_cloning(self.agent, self.demos, cfg.bc_steps, cfg.batch_size, self.rng)
+            for _ in range(cfg.critic_warmup):
+                self.agent.update(self.demos.sample(cfg.batch_size, self.rng, self.agent.device), 0, actor=False)
+        if self.step == 0 and self.eval_env is not None and not any(r["kind"] == "eval" for r in self.rows):
+            self._evaluate(tb)  # the starting point of the learning curve (after any warm start)
         if self.step == 0:
             obs, _ = self.env.reset(seed=cfg.seed)
         else:  # resume at the episode boundary the checkpoint was taken at
@@ -239,10 +270,11 @@ class Trainer:
                 ep["success"] = ep["success"] or bool(info.get("success", False))
                 if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
                     t0 = time.perf_counter()
+                    n_demo = int(round(cfg.batch_size * cfg.demo_fraction)) if self.demos is not None else 0
                     for _ in range(cfg.updates_per_step):
                         batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng,
                                             self.agent.device)
-                        last = self.agent.update(batch, self.step)
+                        last = self.agent.update(batch, self.step, n_demo=n_demo)
                     t_updates += time.perf_counter() - t0
                     updates += cfg.updates_per_step
                 bar.update(1)
@@ -295,13 +327,13 @@ class Trainer:
 
 
 def behaviour_cloning(agent: Agent, demos: ReplayBuffer, steps: int, batch_size: int, rng) -> float:
-    """Warm start: regress the actor's deterministic action onto the demonstrated ones."""
+    """Warm start: maximise the actor's likelihood of the demonstrated actions. Returns the
+    last minibatch's negative log-likelihood."""
     opt = torch.optim.Adam(agent.actor.parameters(), lr=agent.cfg.actor_lr)
     loss = torch.zeros(())
     for _ in range(steps):
         b = demos.sample(batch_size, rng, agent.device)
-        act, _ = agent.actor(b.obs, deterministic=True)
-        loss = ((act - b.act) ** 2).mean()
+        loss = -agent.actor.log_prob(b.obs, b.act).mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -313,30 +345,35 @@ def to_env_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarra
     return (low + (np.asarray(a) + 1.0) * 0.5 * (high - low)).astype(np.float32)
 
 
-def evaluate_policy(agent: Agent, env, adapt: ObsAdapter, episodes: int, seed: int = 0) -> dict[str, float]:
+def evaluate_policy(agent: Agent, env, adapt: ObsAdapter, episodes: int, seed: int = 0,
+                    per_episode: bool = False) -> dict:
     """Deterministic-policy metrics over ``episodes`` (seeds seed, seed + 1, ...): success rate,
-    mean return, total energy and cost per episode, steps to success (successful episodes)."""
-    rets, energies, costs, succ, steps = [], [], [], [], []
+    mean return, total energy (sum over steps of mean ||qdot||^2), mechanical work (J) and
+    constraint cost per episode, steps to success (successful episodes). ``per_episode`` adds
+    the lists under 'episodes'."""
+    eps = []
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
-        ret = energy = cost = 0.0
-        first = None
+        ep = dict(ret=0.0, energy=0.0, work=0.0, cost=0.0, steps=0, success=False, steps_to_success=None)
         for t in range(10_000):
             vec, pts, mask = adapt(obs)
             a = agent.act(vec, pts, mask, deterministic=True)
             obs, r, term, trunc, info = env.step(to_env_action(a, env.action_space.low, env.action_space.high))
-            ret += r
-            energy += float(info.get("energy", 0.0))
-            cost += float(info.get("cost", 0.0))
-            if info.get("success") and first is None:
-                first = t + 1
+            ep["ret"] += float(r)
+            ep["energy"] += float(info.get("energy", 0.0))
+            ep["work"] += float(info.get("power", 0.0))
+            ep["cost"] += float(info.get("cost", 0.0))
+            ep["steps"] = t + 1
+            if info.get("success") and ep["steps_to_success"] is None:
+                ep["steps_to_success"], ep["success"] = t + 1, True
             if term or trunc:
                 break
-        rets.append(ret)
-        energies.append(energy)
-        costs.append(cost)
-        succ.append(first is not None)
-        if first is not None:
-            steps.append(first)
-    return dict(success_rate=float(np.mean(succ)), ret=float(np.mean(rets)), energy=float(np.mean(energies)),
-                cost=float(np.mean(costs)), steps_to_success=float(np.mean(steps)) if steps else float("nan"))
+        eps.append(ep)
+    succ = [e["steps_to_success"] for e in eps if e["success"]]
+    mean = lambda k: float(np.mean([e[k] for e in eps]))  # noqa: E731
+    out = dict(success_rate=mean("success"), ret=mean("ret"), energy=mean("energy"), work=mean("work"),
+               cost=mean("cost"), cost_per_step=float(sum(e["cost"] for e in eps) / max(sum(e["steps"] for e in eps), 1)),
+               steps_to_success=float(np.mean(succ)) if succ else float("nan"))
+    if per_episode:
+        out["episodes"] = eps
+    return out
