@@ -27,7 +27,7 @@ def test_resume_gives_the_same_numbers(tmp_path):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
     assert full.agent.lam == resumed.agent.lam
     assert [r["ret"] for r in full.rows] == [r["ret"] for r in resumed.rows]
-    drop = lambda rows: [{k: v for k, v in r.items() if k != "updates_per_s"} for r in rows]  # noqa: E731  (timing)
+    drop = lambda rows: [{k: v for k, v in r.items() if k not in ("updates_per_s", "wall_s")} for r in rows]  # noqa: E731  (timing)
     assert drop(full.rows) == drop(resumed.rows)
 
 

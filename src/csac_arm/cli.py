@@ -130,12 +130,12 @@ def cmd_demos(args) -> int:
     from .rl.trainer import TrainConfig, make_env_for
 
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, seed=args.seed)
-    env = make_env_for(cfg, "train")
+    env = make_env_for(cfg, args.split)
     demos = collect_demos(env, args.episodes, noise=args.noise, seed=args.seed)
     out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
     meta = dict(task=args.task, obs=args.obs, control_mode=args.control_mode, episodes=args.episodes,
                 noise=args.noise, seed=args.seed, obs_dim=int(demos["obs"].shape[1]),
-                energy_beta=float(env.unwrapped.cfg.energy_beta))
+                energy_beta=float(env.unwrapped.cfg.energy_beta), split=args.split)
     save_demos(out, demos, meta)
     print(f"{out}: {len(demos['reward'])} transitions from {args.episodes} episodes, "
           f"success {100 * demos['success'].mean():.0f} %, mean per-step cost {demos['cost'].mean():.4f}")
@@ -228,6 +228,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="open-door")
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian noise on the oracle's actions")
+    p.add_argument("--split", default="train", choices=["train", "sample"],
+                   help="objects: the 4 training instances, or a fresh sampled instance per episode")
     p.add_argument("--obs", default="state", choices=["state", "points-gt-frozen", "points-frozen"])
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--seed", type=int, default=0)

@@ -101,6 +101,23 @@ class ExperimentConfig:
         return TrainConfig(task=task, seed=seed, agent=agent, **kw)
 
 
+def experiment_from_dict(raw: dict, where: str = "experiment config") -> ExperimentConfig:
+    """An ExperimentConfig from its JSON form; unknown fields are an error naming them."""
+    raw = dict(raw)
+    raw.pop("comment", None)
+    known = {f.name for f in fields(ExperimentConfig)}
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise ValueError(f"{where}: unknown field(s) {unknown}; known: {sorted(known)}")
+    for k in ("tasks", "methods", "inits", "seeds"):
+        if k in raw:
+            raw[k] = tuple(raw[k])
+    try:
+        return ExperimentConfig(**raw)
+    except TypeError as err:
+        raise ValueError(f"{where}: {err}") from err
+
+
 def load_experiment(path: str | Path) -> ExperimentConfig:
     """An ExperimentConfig from a JSON file, validated; errors name the file and the field."""
     path = Path(path)
@@ -110,35 +127,26 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
         raw = json.loads(path.read_text())
     except json.JSONDecodeError as err:
         raise ValueError(f"experiment config {path} is not valid JSON: {err}") from err
-    known = {f.name for f in fields(ExperimentConfig)}
-    unknown = sorted(set(raw) - known - {"comment"})
-    if unknown:
-        raise ValueError(f"experiment config {path}: unknown field(s) {unknown}; known: {sorted(known)}")
-    raw.pop("comment", None)
-    for k in ("tasks", "methods", "inits", "seeds"):
-        if k in raw:
-            raw[k] = tuple(raw[k])
-    try:
-        return ExperimentConfig(**raw)
-    except TypeError as err:
-        raise ValueError(f"experiment config {path}: {err}") from err
+    return experiment_from_dict(raw, f"experiment config {path}")
 
 
 def trial_dir(runs: Path, task: str, method: str, init: str, seed: int) -> Path:
     return Path(runs) / task / f"{method}-{init}" / f"seed{seed}"
 
 
-def demo_file(runs: Path, exp: ExperimentConfig, task: str, obs: str, control_mode: str) -> Path:
-    """The task's demonstration file, made (deterministically, seed 0) when missing."""
-    path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{exp.demo_episodes}.npz"
+def demo_file(runs: Path, exp: ExperimentConfig, cfg: TrainConfig) -> Path:
+    """The task's demonstration file (on the run's training split), made deterministically
+    (seed 0) when missing."""
+    task, obs, control_mode, split = cfg.task, cfg.obs, cfg.control_mode, cfg.train_split
+    path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}.npz"
     if not path.exists():
         from ..rl.demos import collect_demos, save_demos
         from ..rl.trainer import make_env_for
 
-        env = make_env_for(TrainConfig(task=task, obs=obs, control_mode=control_mode), "train")
+        env = make_env_for(cfg, split)
         demos = collect_demos(env, exp.demo_episodes, noise=exp.demo_noise, seed=0)
         save_demos(path, demos, dict(task=task, obs=obs, control_mode=control_mode, episodes=exp.demo_episodes,
-                                     noise=exp.demo_noise, seed=0, obs_dim=int(demos["obs"].shape[1]),
+                                     noise=exp.demo_noise, seed=0, obs_dim=int(demos["obs"].shape[1]), split=split,
                                      energy_beta=float(env.unwrapped.cfg.energy_beta)))
     return path
 
@@ -157,7 +165,7 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     if done.exists():
         return json.loads(done.read_text())
     base = exp.train_config(task, method, init, seed, demos=None if init == "scratch" else "x")
-    demos = str(demo_file(runs, exp, task, base.obs, base.control_mode)) if init == "demo" else None
+    demos = str(demo_file(runs, exp, base)) if init == "demo" else None
     cfg = replace(base, demos=demos)
     from ..rl.trainer import Trainer
 

@@ -147,6 +147,15 @@ class Agent:
         a, _ = self.actor(self._features(t(obs), t(points), t(mask)), deterministic=deterministic)
         return a[0].cpu().numpy()
 
+    @torch.no_grad()
+    def act_batch(self, obs: np.ndarray, points: np.ndarray | None = None, mask: np.ndarray | None = None,
+                  deterministic: bool = False) -> np.ndarray:
+        """Actions (N, A) for N observations (N, D) [+ points (N, P, F), mask (N, P)]: one
+        forward pass for several environments."""
+        t = lambda a: None if a is None else torch.as_tensor(a, device=self.device)  # noqa: E731
+        a, _ = self.actor(self._features(t(obs), t(points), t(mask)), deterministic=deterministic)
+        return a.cpu().numpy()
+
     @property
     def alpha(self) -> float:
         return float(self.log_alpha.detach().exp())

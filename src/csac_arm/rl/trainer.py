@@ -54,6 +54,10 @@ class TrainConfig:
     """Environment steps before the first update."""
     updates_per_step: int = 1
     """Gradient updates per environment step (update-to-data ratio)."""
+    num_envs: int = 1
+    """Environments collected from at once (one batched policy pass per step of all of them;
+    updates stay updates_per_step per env step). With more than 1, a resumed run restarts the
+    episodes that were in progress at the checkpoint (1: exact resume)."""
     batch_size: int = 256
     """Minibatch size."""
     buffer_size: int = 100_000
@@ -62,6 +66,9 @@ class TrainConfig:
     """Evaluate on held-out objects every this many steps (at the next episode end); 0: never."""
     eval_episodes: int = 10
     """Episodes per evaluation."""
+    train_split: str = "train"
+    """Object split of the training env: 'train' (the 4 fixed training instances per task) or
+    'sample' (a fresh procedural instance every episode, never a held-out id)."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
     checkpoint_every: int = 5_000
@@ -83,8 +90,12 @@ class TrainConfig:
     """The algorithm."""
 
     def __post_init__(self):
+        if self.train_split not in ("train", "sample"):
+            raise ValueError(f"train_split must be 'train' or 'sample' (never the held-out 'test'), got {self.train_split!r}")
         if self.obs not in OBS_KINDS:
             raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
+        if self.num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
             raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
         if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
@@ -147,7 +158,8 @@ class Trainer:
         self.cfg, self.out, self.progress = cfg, Path(out), progress
         self.out.mkdir(parents=True, exist_ok=True)
         seed_everything(cfg.seed)
-        self.env = make_env_for(cfg, "train")
+        self.env = make_env_for(cfg, cfg.train_split)
+        self.envs = [self.env] + [make_env_for(cfg, cfg.train_split) for _ in range(cfg.num_envs - 1)]
         self.eval_env = make_env_for(cfg, cfg.eval_split) if cfg.eval_every > 0 else None
         self.adapt = ObsAdapter(self.env.observation_space)
         act_dim = int(np.prod(self.env.action_space.shape))
@@ -163,6 +175,7 @@ class Trainer:
                                  f"the run's env uses {beta}: re-make them with `csac-arm demos`")
         self.rng = np.random.default_rng(cfg.seed)
         self.step, self.episode, self.rows = 0, 0, []
+        self._wall_before, self._t_start = 0.0, time.perf_counter()  # training wall-clock over sessions
         self.recent_costs: list[float] = []
         self._next_eval = cfg.eval_every
         self._next_ckpt = cfg.checkpoint_every
@@ -191,27 +204,36 @@ class Trainer:
         if state.get("buffer") is not None:
             self.buffer.load_state_dict(state["buffer"])
         self.step, self.episode, self.rows = state["step"], state["episode"], state["rows"]
+        self._wall_before = state.get("wall_s", 0.0)
         self.recent_costs = state["recent_costs"]
         self._next_eval, self._next_ckpt = state["next_eval"], state["next_ckpt"]
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self._env_rng_state = state["env_rng"]
+        self._env_rng_states = state.get("env_rngs", [state["env_rng"]])
 
     def save(self) -> None:
         state = dict(agent=self.agent.state_dict(), buffer=self.buffer.state_dict() if self.cfg.save_buffer else None,
                      step=self.step, episode=self.episode, rows=self.rows, recent_costs=self.recent_costs,
+                     wall_s=self.wall_s,
                      next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state,
                      torch_rng=torch.get_rng_state(), env_rng=self.env.unwrapped.np_random.bit_generator.state,
+                     env_rngs=[e.unwrapped.np_random.bit_generator.state for e in self.envs],
                      config=asdict(self.cfg))
         buf = io.BytesIO()
         torch.save(state, buf)
         atomic_write_bytes(self.ckpt_path, buf.getvalue())
         self._write_csv()
 
+    @property
+    def wall_s(self) -> float:
+        """Seconds this run has trained, summed over its sessions (BC and evaluation included)."""
+        return self._wall_before + time.perf_counter() - self._t_start
+
     def _write_csv(self) -> None:
         if not self.rows:
             return
-        keys = sorted({k for r in self.rows for k in r}, key=lambda k: (k not in ("kind", "step", "episode"), k))
+        keys = sorted({k for r in self.rows for k in r}, key=lambda k: (k not in ("kind", "step", "episode", "wall_s"), k))
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=keys)
         w.writeheader()
@@ -240,6 +262,8 @@ class Trainer:
                 self.agent.update(self.demos.sample(cfg.batch_size, self.rng, self.agent.device), 0, actor=False)
         if self.step == 0 and self.eval_env is not None and not any(r["kind"] == "eval" for r in self.rows):
             self._evaluate(tb)  # the starting point of the learning curve (after any warm start)
+        if cfg.num_envs > 1:
+            return self._train_vector(tb, stop_after)
         if self.step == 0:
             obs, _ = self.env.reset(seed=cfg.seed)
         else:  # resume at the episode boundary the checkpoint was taken at
@@ -269,13 +293,8 @@ class Trainer:
                 ep["len"] += 1
                 ep["success"] = ep["success"] or bool(info.get("success", False))
                 if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
-                    t0 = time.perf_counter()
-                    n_demo = int(round(cfg.batch_size * cfg.demo_fraction)) if self.demos is not None else 0
-                    for _ in range(cfg.updates_per_step):
-                        batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng,
-                                            self.agent.device)
-                        last = self.agent.update(batch, self.step, n_demo=n_demo)
-                    t_updates += time.perf_counter() - t0
+                    last, dt = self._update(cfg.updates_per_step)
+                    t_updates += dt
                     updates += cfg.updates_per_step
                 bar.update(1)
                 if term or trunc:
@@ -299,12 +318,88 @@ class Trainer:
         tb.close()
         return dict(step=self.step, episodes=self.episode, rows=self.rows)
 
+    def _update(self, n: int) -> tuple[dict, float]:
+        """n gradient updates on mixed demo/online batches; (last metrics, seconds)."""
+        cfg, last = self.cfg, {}
+        t0 = time.perf_counter()
+        n_demo = int(round(cfg.batch_size * cfg.demo_fraction)) if self.demos is not None else 0
+        for _ in range(n):
+            batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng, self.agent.device)
+            last = self.agent.update(batch, self.step, n_demo=n_demo)
+        return last, time.perf_counter() - t0
+
+    def _train_vector(self, tb, stop_after: int | None) -> dict:
+        """The loop for num_envs > 1: every env steps once per iteration under one batched
+        policy pass; each env's episodes are logged and evaluated as with one env."""
+        cfg, n = self.cfg, self.cfg.num_envs
+        if self.step == 0:
+            obs = [e.reset(seed=cfg.seed + 1000 * i)[0] for i, e in enumerate(self.envs)]
+        else:
+            for e, st in zip(self.envs, self._env_rng_states):
+                e.unwrapped.np_random.bit_generator.state = st
+            obs = [e.reset()[0] for e in self.envs]
+        new_ep = lambda: dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)  # noqa: E731
+        eps, last, updates, t_updates = [new_ep() for _ in range(n)], {}, 0, 0.0
+        bar = tqdm(total=cfg.steps, initial=self.step, desc=f"{cfg.agent.method} {cfg.task} x{n}", unit="step",
+                   disable=not self.progress)
+        try:
+            while self.step < cfg.steps:
+                if stop_after is not None and self.step >= stop_after:
+                    bar.close()
+                    tb.close()
+                    return dict(step=self.step, episodes=self.episode, rows=self.rows, interrupted=True)
+                flat = [self.adapt(o) for o in obs]
+                if self.step < cfg.start_steps:
+                    acts = self.rng.uniform(-1.0, 1.0, size=(n,) + self.act_low.shape).astype(np.float32)
+                else:
+                    stack = lambda i: None if flat[0][i] is None else np.stack([f[i] for f in flat])  # noqa: E731
+                    acts = self.agent.act_batch(stack(0), stack(1), stack(2))
+                ended = False
+                for i, env in enumerate(self.envs):
+                    nxt, reward, term, trunc, info = env.step(to_env_action(acts[i], self.act_low, self.act_high))
+                    cost = float(info.get("cost", 0.0))
+                    self.buffer.add(flat[i], acts[i], reward, cost, self.adapt(nxt), term)
+                    self.step += 1
+                    ep = eps[i]
+                    ep["ret"] += reward
+                    ep["cost"] += cost
+                    ep["energy"] += float(info.get("energy", 0.0))
+                    ep["power"] += float(info.get("power", 0.0))
+                    ep["len"] += 1
+                    ep["success"] = ep["success"] or bool(info.get("success", False))
+                    obs[i] = nxt
+                    if term or trunc:
+                        self._end_episode(ep, last, updates / max(t_updates, 1e-9), tb, bar)
+                        eps[i], obs[i], ended = new_ep(), env.reset()[0], True
+                bar.update(n)
+                if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
+                    last, dt = self._update(cfg.updates_per_step * n)
+                    t_updates += dt
+                    updates += cfg.updates_per_step * n
+                if ended:
+                    if self.eval_env is not None and self.step >= self._next_eval:
+                        self._evaluate(tb)
+                        self._next_eval += cfg.eval_every
+                    if self.step >= self._next_ckpt:
+                        self.save()
+                        self._next_ckpt += cfg.checkpoint_every
+        except DivergenceError as err:
+            bar.close()
+            tb.close()
+            raise DivergenceError(f"{err} at step {self.step}; the last good checkpoint {self.ckpt_path} is intact")
+        bar.close()
+        if self.eval_env is not None:
+            self._evaluate(tb)
+        self.save()
+        tb.close()
+        return dict(step=self.step, episodes=self.episode, rows=self.rows)
+
     def _end_episode(self, ep: dict, last: dict, ups: float, tb, bar) -> None:
         self.episode += 1
         per_step = ep["cost"] / max(ep["len"], 1)
         self.recent_costs = (self.recent_costs + [per_step])[-20:]
         self.agent.episode_cost = float(np.mean(self.recent_costs))
-        row = dict(kind="train", step=self.step, episode=self.episode, ret=ep["ret"], ep_cost=ep["cost"],
+        row = dict(kind="train", step=self.step, episode=self.episode, wall_s=self.wall_s, ret=ep["ret"], ep_cost=ep["cost"],
                    ep_cost_per_step=per_step, ep_energy=ep["energy"], ep_power=ep["power"], ep_len=ep["len"],
                    success=float(ep["success"]), lam=self.agent.lam, theta=self.agent.budget(self.step),
                    alpha=self.agent.alpha, updates_per_s=ups,
@@ -318,7 +413,7 @@ class Trainer:
     def _evaluate(self, tb) -> dict:
         res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes,
                               seed=10_000 + self.step)
-        row = dict(kind="eval", step=self.step, episode=self.episode, **{f"eval_{k}": v for k, v in res.items()})
+        row = dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s, **{f"eval_{k}": v for k, v in res.items()})
         self.rows.append(row)
         for k, v in res.items():
             if np.isfinite(v):
