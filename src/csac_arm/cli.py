@@ -32,22 +32,13 @@ def cmd_oracle(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .common.io import atomic_write_json
-    from .experiments.oracle_eval import evaluate_oracle, format_table
+    from .experiments.demo import run_demo
 
-    out = Path(args.out)
-    t0 = time.perf_counter()
-    results = []
-    for task in TASKS:
-        results.append(evaluate_oracle(task, episodes=args.episodes, split="test", seed=args.seed,
-                                       video=out / f"{task}.mp4", video_episodes=min(2, args.episodes)))
-    table = format_table(results)
-    print("\nScripted oracle on held-out objects (energy: sum over steps of mean ||qdot||^2, Eq. 35 without beta)")
-    print(table)
-    atomic_write_json(out / "demo_metrics.json", results)
-    (out / "demo_table.md").write_text(table + "\n")
-    print(f"\nwrote {out}/: " + ", ".join(f"{t}.mp4" for t in TASKS) + ", demo_metrics.json, demo_table.md"
-          f"  ({time.perf_counter() - t0:.0f} s)")
+    res = run_demo(args.out, episodes=args.episodes, seed=args.seed)
+    print("\nHeld-out objects (energy: sum over steps of mean ||qdot||^2, Eq. 35 without beta; work in J)")
+    print(res["table"])
+    print(f"\nwrote {res['out']}/: a video per task (<task>.mp4), demo_metrics.json, demo_table.md, "
+          f"demo_metrics.png  ({res['seconds']:.0f} s)")
     return 0
 
 
@@ -167,6 +158,32 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from .experiments.report import report
+
+    res = report(args.runs, out=args.out, perception=args.perception, oracle_dir=args.oracle)
+    print(f"report of {res['finished']}/{res['trials']} finished trials in {res['out']}:")
+    for f in res["files"]:
+        print(f"  {f}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .rl.export import export_onnx, ship_policy
+
+    if not args.onnx and not args.policy:
+        raise ValueError("give --onnx FILE and/or --policy FILE")
+    if args.policy:
+        prov = ship_policy(args.checkpoint, args.policy, note=args.note)
+        print(f"{args.policy}: policy of {prov['run']} (commit {prov['git_commit'][:10]})")
+    if not args.onnx:
+        return 0
+    spec = export_onnx(args.checkpoint, args.onnx)
+    print(f"{args.onnx}: deterministic {spec['method']} policy for {spec['task']} ({spec['obs']} obs, "
+          f"{spec['control_mode']}); inputs {spec['inputs']}; spec {args.onnx}.json")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="csac-arm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -181,7 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(p)
     p.set_defaults(func=cmd_oracle)
 
-    p = sub.add_parser("demo", help="the main job: oracle on held-out objects of all three tasks, videos and table")
+    p = sub.add_parser("demo", help="the main job: shipped CSAC policies beside the scripted oracle on held-out "
+                                        "objects of all three tasks; videos, table, figure")
     p.add_argument("--out", default="out/demo", help="output folder")
     p.add_argument("--episodes", type=int, default=5, help="episodes per task")
     p.add_argument("--seed", type=int, default=0)
@@ -223,6 +241,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--address", default=None, help="Ray cluster address (default: start a local instance)")
     p.add_argument("--shard", default="0/1", help="local backend: run trials i, i+n, ... of the grid (i/n)")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("report", help="the paper's Tables 4-7 (Markdown, LaTeX) and figures (PNG) of a runs folder")
+    p.add_argument("runs", help="a runs folder (RUNS/<task>/<method>-<init>/seed<k>)")
+    p.add_argument("--out", default=None, help="output folder (default RUNS/report)")
+    p.add_argument("--perception", default="results/perception/seg_metrics.json",
+                   help="segmentation metrics of `csac-arm perception eval-seg` for Table 7 (skipped if missing)")
+    p.add_argument("--oracle", default="results/oracle", help="oracle metrics folder for reference rows")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("export", help="write the deterministic policy (and encoder) as ONNX, with its observation spec")
+    p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")
+    p.add_argument("--onnx", default=None, help="output model, e.g. policy.onnx (the spec goes to policy.onnx.json)")
+    p.add_argument("--policy", default=None, help="also/instead write a small PyTorch policy file (actor, encoder, "
+                                                   "provenance), as shipped for `demo`")
+    p.add_argument("--note", default="", help="provenance note stored in the --policy file (e.g. the command)")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("demos", help="scripted-oracle demonstrations (with action noise) for demo-seeded training")
     p.add_argument("--task", default="open-door")

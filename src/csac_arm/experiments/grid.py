@@ -172,7 +172,8 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     t0 = time.time()
     Trainer(cfg, out, progress=progress).train()
     wall = time.time() - t0
-    res = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.eval_episodes, split=exp.eval_split)
+    res = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.eval_episodes, split=exp.eval_split,
+                              per_episode=True)
     res.update(task=task, method=method, init=init, seed=seed, train_wall_s_this_session=wall)
     atomic_write_json(done, res)
     return res

@@ -1,0 +1,115 @@
+"""`csac-arm demo`, the README's main job: the shipped CSAC policies and the scripted oracle
+on held-out objects of all three tasks, side by side.
+
+Writes into the output folder: a video per task (the policy's first episodes: third-person
+view beside the hand camera), demo_metrics.json, demo_table.md and demo_metrics.png.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from ..common.io import atomic_write_bytes, atomic_write_json, write_video
+from ..envs import make_env
+from ..envs.oracle import _video_frame
+from ..rl.buffer import ObsAdapter
+from ..rl.export import POLICIES_DIR
+from ..rl.trainer import to_env_action
+from .evaluate import load_agent
+from .grid import TASKS
+from .oracle_eval import evaluate_oracle
+
+
+def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | None, video_episodes: int = 2,
+                   progress: bool = True) -> dict:
+    """The shipped policy's metrics on ``episodes`` held-out episodes, and its video."""
+    cfg, agent = load_agent(policy_file)
+    if cfg.obs != "state":
+        raise ValueError(f"{policy_file}: the demo runs state-observation policies; this one uses {cfg.obs!r}")
+    env = make_env(cfg.task, obs_mode="state", control_mode=cfg.control_mode, split="test",
+                   render_mode="rgb_array" if video else None)
+    adapt = ObsAdapter(env.observation_space)
+    rows, frames = [], []
+    for k in tqdm(range(episodes), desc=f"policy {cfg.task}", unit="ep", disable=not progress):
+        obs, _ = env.reset(seed=seed + k)
+        ep = dict(energy=0.0, cost=0.0, power=0.0, steps=0, steps_to_success=None, success=False)
+        while True:
+            a = agent.act(adapt(obs)[0], deterministic=True)
+            obs, _, term, trunc, info = env.step(to_env_action(a, env.action_space.low, env.action_space.high))
+            ep["steps"] += 1
+            for key in ("energy", "cost", "power"):
+                ep[key] += float(info[key])
+            if video and k < video_episodes:
+                frames.append(_video_frame(env, obs))
+            if info.get("success") and not ep["success"]:
+                ep["success"], ep["steps_to_success"] = True, ep["steps"]
+            if term or trunc:
+                break
+        rows.append(ep)
+    env.close()
+    if video:
+        write_video(video, frames, fps=env.metadata["render_fps"])
+    ok = [r["steps_to_success"] for r in rows if r["success"]]
+    return dict(task=cfg.task, who="CSAC policy", episodes=episodes,
+                success_rate=float(np.mean([r["success"] for r in rows])),
+                steps_to_success=float(np.mean(ok)) if ok else float("nan"),
+                energy=float(np.mean([r["energy"] for r in rows])), cost=float(np.mean([r["cost"] for r in rows])),
+                power=float(np.mean([r["power"] for r in rows])), video=str(video) if video else None, rows=rows)
+
+
+def run_demo(out: str | Path = "out/demo", episodes: int = 5, seed: int = 0, policies: str | Path = POLICIES_DIR,
+             progress: bool = True) -> dict:
+    out, policies = Path(out), Path(policies)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    results = []
+    for task in TASKS:
+        pol = policies / f"{task}.pt"
+        if pol.exists():
+            results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4", progress=progress))
+        orc = evaluate_oracle(task, episodes=episodes, split="test", seed=seed, progress=progress,
+                              video=None if pol.exists() else out / f"{task}.mp4")
+        results.append(dict(orc, who="scripted oracle"))
+    table = format_table(results)
+    atomic_write_json(out / "demo_metrics.json", results)
+    atomic_write_bytes(out / "demo_table.md", (table + "\n").encode())
+    _figure(results, out / "demo_metrics.png")
+    return dict(out=str(out), table=table, results=results, seconds=time.perf_counter() - t0)
+
+
+def format_table(results: list[dict]) -> str:
+    lines = ["| task | policy | episodes | success | steps to success | energy | cost | work (J) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r['task']} | {r['who']} | {r['episodes']} | {100 * r['success_rate']:.0f} % | "
+                     f"{r['steps_to_success']:.1f} | {r['energy']:.1f} | {r['cost']:.2f} | {r['power']:.1f} |")
+    return "\n".join(lines)
+
+
+def _figure(results: list[dict], path: Path) -> None:
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    who = sorted({r["who"] for r in results})
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+    for ax, (key, label) in zip(axes, (("success_rate", "success rate"), ("steps_to_success", "steps to success"),
+                                       ("energy", "total energy per episode"))):
+        for j, w in enumerate(who):
+            vals = [next((r[key] for r in results if r["task"] == t and r["who"] == w), np.nan) for t in TASKS]
+            ax.bar(np.arange(len(TASKS)) + 0.4 * j - 0.2, vals, width=0.4, label=w)
+        ax.set_xticks(range(len(TASKS)), TASKS)
+        ax.set_title(label)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Held-out objects: shipped policy vs scripted oracle")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())

@@ -1,0 +1,139 @@
+"""Deployment: the deterministic policy as one ONNX graph plus its observation spec.
+
+The graph maps the flat observation vector (the run's ObsAdapter layout: the observation
+dict's keys sorted, each flattened) to the env action (tanh of the actor's mean, scaled to
+the action box). Runs with point clouds take ``points`` (1, N, F) and ``mask`` (1, N) as
+well: with a shared encoder (obs 'points', 'points-gt') the PointNet is in the graph; with a
+frozen encoder ('-frozen' obs) the frozen PointNet is put in the graph too and computes the
+'feature' entry of the vector, so that the deployed model takes points, not features.
+The spec JSON beside the model lists the inputs, the vector's layout and the action box.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..common.io import atomic_write_bytes, atomic_write_json
+
+
+class DeployedPolicy(nn.Module):
+    """obs (B, D) [, points (B, N, F), mask (B, N)] -> action (B, A) in the env's action box."""
+
+    def __init__(self, actor: nn.Module, low: np.ndarray, high: np.ndarray, encoder: nn.Module | None = None,
+                 feature_slot: tuple[int, int] | None = None, shared_encoder: bool = False):
+        super().__init__()
+        self.actor, self.encoder = actor, encoder
+        self.feature_slot, self.shared = feature_slot, shared_encoder
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor, points: torch.Tensor | None = None,
+                mask: torch.Tensor | None = None) -> torch.Tensor:
+        if self.encoder is not None and self.shared:
+            obs = torch.cat([self.encoder(points, mask), obs], dim=-1)
+        elif self.encoder is not None:  # frozen encoder: its feature fills the vector's 'feature' slot
+            a, b = self.feature_slot
+            obs = torch.cat([obs[:, :a], self.encoder(points, mask), obs[:, a:]], dim=-1)
+        h = self.actor.body(obs)
+        act = torch.tanh(self.actor.mean(h))
+        return self.low + (act + 1.0) * 0.5 * (self.high - self.low)
+
+
+def export_onnx(checkpoint: str | Path, onnx_path: str | Path) -> dict:
+    """Write ``onnx_path`` and ``<onnx_path>.json`` (the spec); returns the spec."""
+    from ..experiments.evaluate import load_agent
+    from .buffer import ObsAdapter
+    from .trainer import make_env_for
+
+    cfg, agent = load_agent(checkpoint)
+    env = make_env_for(cfg, "test")
+    space = env.observation_space
+    adapt = ObsAdapter(space)
+    layout, offset = [], 0
+    keys = adapt.keys or ["obs"]
+    for k in keys:
+        n = int(np.prod(space[k].shape)) if adapt.keys else adapt.dim
+        layout.append(dict(key=k, offset=offset, size=n))
+        offset += n
+    encoder, slot, shared = None, None, False
+    if agent.encoder is not None:
+        encoder, shared = agent.encoder, True
+    elif cfg.obs.endswith("-frozen"):
+        encoder = env.encoder
+        f = next(e for e in layout if e["key"] == "feature")
+        slot = (f["offset"], f["offset"] + f["size"])
+    policy = DeployedPolicy(agent.actor, env.action_space.low, env.action_space.high, encoder, slot, shared).eval()
+
+    obs_dim = adapt.dim - (slot[1] - slot[0] if slot else 0)
+    inputs = [torch.zeros(2, obs_dim)]  # batch 2: a batch of 1 would be specialised by torch.export
+    names = ["obs"]
+    if encoder is not None:
+        n_pts, n_feat = adapt.points_shape if shared else env.sampler.out_shape
+        inputs += [torch.zeros(2, n_pts, n_feat), torch.ones(2, n_pts, dtype=torch.bool)]
+        names += ["points", "mask"]
+    onnx_path = Path(onnx_path)
+    onnx_path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = onnx_path.with_name(onnx_path.name + ".tmp")
+    batch = torch.export.Dim("batch")
+    with torch.no_grad():
+        torch.onnx.export(policy, tuple(inputs), str(tmp), input_names=names, output_names=["action"],
+                          dynamic_shapes=tuple({0: batch} for _ in inputs), dynamo=True)
+    atomic_write_bytes(onnx_path, tmp.read_bytes())
+    tmp.unlink()
+    spec = dict(task=cfg.task, method=cfg.agent.method, obs=cfg.obs, control_mode=cfg.control_mode,
+                inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)},
+                obs_layout=[e for e in layout if not (slot and e["key"] == "feature")],
+                note=("'obs' is the observation dict's entries in this order, each flattened, float32"
+                      + ("; the 'feature' entry is computed inside the graph from points and mask" if slot else "")),
+                action=dict(low=env.action_space.low.tolist(), high=env.action_space.high.tolist()),
+                checkpoint=str(checkpoint))
+    atomic_write_json(str(onnx_path) + ".json", spec)
+    return spec
+
+
+POLICIES_DIR = Path(__file__).resolve().parent / "policies"
+"""The shipped policies (`csac-arm demo` loads <task>.pt from here)."""
+
+
+def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict:
+    """A small deployable file: the run's config, the actor (and encoder) weights, and where
+    they came from (the run, its git commit, its final evaluation if any); no critics, no
+    optimisers, no replay."""
+    from ..experiments.evaluate import load_agent
+
+    checkpoint = Path(checkpoint)
+    run = checkpoint if checkpoint.is_dir() else checkpoint.parent
+    cfg, agent = load_agent(checkpoint)
+    meta = json.loads((run / "config.json").read_text()) if (run / "config.json").exists() else {}
+    final = json.loads((run / "eval.json").read_text()) if (run / "eval.json").exists() else None
+    if final:
+        final = {k: v for k, v in final.items() if k != "episodes"}
+    from dataclasses import asdict
+
+    state = dict(config=asdict(cfg),
+                 agent=dict(actor=agent.actor.state_dict(),
+                            encoder=agent.encoder.state_dict() if agent.encoder is not None else None),
+                 provenance=dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final,
+                                 note=note))
+    import io
+
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    atomic_write_bytes(out, buf.getvalue())
+    return state["provenance"]
+
+
+def flat_obs(obs: dict | np.ndarray, spec: dict) -> np.ndarray:
+    """The 'obs' input (1, D) of the exported graph from an env observation."""
+    if not isinstance(obs, dict):
+        return np.asarray(obs, np.float32).reshape(1, -1)
+    return np.concatenate([np.asarray(obs[e["key"]], np.float32).reshape(-1) for e in spec["obs_layout"]])[None]
+
+
+def load_spec(onnx_path: str | Path) -> dict:
+    return json.loads(Path(str(onnx_path) + ".json").read_text())
