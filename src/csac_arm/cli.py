@@ -101,10 +101,16 @@ def cmd_train(args) -> int:
                         encoder="shared" if args.obs in ("points-gt", "points") else "none",
                         budget_in_fractions=args.budget_fractions,
                         budget=((0, 0.060), (0.25, 0.055), (0.5, 0.050), (0.83, 0.045)) if args.budget_fractions
-                        else AgentConfig().budget)
+                        else AgentConfig().budget,
+                        bc_weight=args.bc_weight, lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate)
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
                       eval_every=args.eval_every, eval_episodes=args.eval_episodes,
-                      checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps, agent=agent)
+                      checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps,
+                      critic_warmup=args.critic_warmup, train_split=args.train_split, num_envs=args.num_envs,
+                      updates_per_step=args.updates_per_step,
+                      start_steps=args.start_steps if args.start_steps is not None else (0 if args.demos else 2000),
+                      update_after=args.update_after if args.update_after is not None else (0 if args.demos else 1000),
+                      agent=agent)
     out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
     res = Trainer(cfg, out).train()
     evals = [r for r in res["rows"] if r["kind"] == "eval"]
@@ -223,6 +229,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-every", type=int, default=5_000)
     p.add_argument("--demos", default=None, help="demonstration file from `csac-arm demos` (half of each batch)")
     p.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning warm start steps on the demos")
+    p.add_argument("--critic-warmup", type=int, default=0, help="critic-only updates on the demos after BC")
+    p.add_argument("--bc-weight", type=float, default=0.0, help="TD3+BC actor term on the demo rows (0: off)")
+    p.add_argument("--train-split", default="train", choices=["train", "sample"],
+                   help="training objects: the 4 fixed instances, or a fresh sampled instance per episode")
+    p.add_argument("--num-envs", type=int, default=1, help="environments collected from at once")
+    p.add_argument("--updates-per-step", type=int, default=1, help="gradient updates per env step (UTD)")
+    p.add_argument("--start-steps", type=int, default=None, help="uniform random actions first (default 2000; "
+                                                                 "0 with --demos)")
+    p.add_argument("--update-after", type=int, default=None, help="steps before updates (default 1000; 0 with --demos)")
+    p.add_argument("--lambda-lr", type=float, default=1e-3, help="dual ascent step of the multiplier (paper: 1e-3)")
+    p.add_argument("--cost-estimate", default="batch", choices=["batch", "episodes", "critic"],
+                   help="J_c in the multiplier update: batch mean cost, recent episodes' per-step cost, or the cost critic")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")

@@ -82,6 +82,8 @@ class TrainConfig:
     bc_steps: int = 0
     """Behaviour-cloning warm start of the actor on the demonstrations (gradient steps,
     maximum likelihood: the policy's spread is fitted as well as its mean)."""
+    bc_lr: float = 4e-4
+    """Learning rate of the BC warm start (its own: a run may give the RL actor a smaller one)."""
     critic_warmup: int = 0
     """After the BC warm start, critic-only updates on demonstration batches (the actor,
     temperature and multiplier held), so that the first actor updates follow a critic
@@ -257,7 +259,7 @@ class Trainer:
         tb = SummaryWriter(self.out / "tb", purge_step=self.step)
         if self.step == 0 and self.demos is not None:
             if cfg.bc_steps > 0:
-                behaviour_cloning(self.agent, self.demos, cfg.bc_steps, cfg.batch_size, self.rng)
+                behaviour_cloning(self.agent, self.demos, cfg.bc_steps, cfg.batch_size, self.rng, lr=cfg.bc_lr)
             for _ in range(cfg.critic_warmup):
                 self.agent.update(self.demos.sample(cfg.batch_size, self.rng, self.agent.device), 0, actor=False)
         if self.step == 0 and self.eval_env is not None and not any(r["kind"] == "eval" for r in self.rows):
@@ -421,10 +423,11 @@ class Trainer:
         return res
 
 
-def behaviour_cloning(agent: Agent, demos: ReplayBuffer, steps: int, batch_size: int, rng) -> float:
+def behaviour_cloning(agent: Agent, demos: ReplayBuffer, steps: int, batch_size: int, rng,
+                      lr: float = 4e-4) -> float:
     """Warm start: maximise the actor's likelihood of the demonstrated actions. Returns the
     last minibatch's negative log-likelihood."""
-    opt = torch.optim.Adam(agent.actor.parameters(), lr=agent.cfg.actor_lr)
+    opt = torch.optim.Adam(agent.actor.parameters(), lr=lr)
     loss = torch.zeros(())
     for _ in range(steps):
         b = demos.sample(batch_size, rng, agent.device)
