@@ -29,7 +29,7 @@ if ! "$VENV/bin/python" -c "import torch, sys; sys.exit(torch.__version__.split(
   echo "setup: installing torch==$TORCH (CPU wheel)"
   pip install "torch==$TORCH"
 fi
-if ! "$VENV/bin/python" -c "import csac_arm, pytest" 2>/dev/null; then
+if ! "$VENV/bin/python" -c "import csac_arm, pytest, ray.tune, onnxruntime, onnxscript" 2>/dev/null; then
   echo "setup: installing csac_arm and its dependencies"
   pip install -e ".[test]"
 fi

@@ -207,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job: shipped CSAC policies beside the scripted oracle on held-out "
                                         "objects of all three tasks; videos, table, figure")
     p.add_argument("--out", default="out/demo", help="output folder")
-    p.add_argument("--episodes", type=int, default=5, help="episodes per task")
+    p.add_argument("--episodes", type=int, default=10, help="episodes per task")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_demo)
 

@@ -1,0 +1,46 @@
+"""Ship the best CSAC policy per task of a runs folder for `csac-arm demo`.
+
+Best = highest final held-out success rate, then lowest total energy, among the
+'csac-<init>' trials of each task. Writes src/csac_arm/rl/policies/<task>.pt (actor and
+provenance only) and src/csac_arm/rl/policies/README.md (which run, commit and evaluation).
+
+    .venv/bin/python scripts/ship_policies.py runs/cpu --init demo --command "csac-arm reproduce --config configs/cpu.json"
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from csac_arm.common.io import atomic_write_bytes
+from csac_arm.rl.export import POLICIES_DIR, ship_policy
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("runs")
+    ap.add_argument("--init", default="demo")
+    ap.add_argument("--command", default="")
+    args = ap.parse_args()
+    lines = ["# Shipped policies", "", "The energy-constrained SAC policy per task that `csac-arm demo` runs: the best",
+             f"`csac-{args.init}` trial of `{args.runs}` by final held-out success, then energy", "",
+             f"Trained by: `{args.command}`", "",
+             "| task | run | commit | held-out success | total energy | steps to success | episodes |",
+             "|---|---|---|---|---|---|---|"]
+    for task_dir in sorted(p for p in Path(args.runs).iterdir() if (p / f"csac-{args.init}").is_dir()):
+        trials = [t for t in sorted((task_dir / f"csac-{args.init}").glob("seed*")) if (t / "eval.json").exists()]
+        if not trials:
+            continue
+        ev = {t: json.loads((t / "eval.json").read_text()) for t in trials}
+        best = max(trials, key=lambda t: (ev[t]["success_rate"], -ev[t]["energy"]))
+        prov = ship_policy(best, POLICIES_DIR / f"{task_dir.name}.pt", note=args.command)
+        e = ev[best]
+        lines.append(f"| {task_dir.name} | `{best}` | {prov['git_commit'][:10]} | {100 * e['success_rate']:.0f} % | "
+                     f"{e['energy']:.1f} | {e['steps_to_success']:.1f} | {e['eval_episodes']} |")
+        print(f"{task_dir.name}: shipped {best} (success {100 * e['success_rate']:.0f} %, energy {e['energy']:.1f})")
+    atomic_write_bytes(POLICIES_DIR / "README.md", ("\n".join(lines) + "\n").encode())
+
+
+if __name__ == "__main__":
+    main()
