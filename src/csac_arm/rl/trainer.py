@@ -314,8 +314,7 @@ class Trainer:
             tb.close()
             raise DivergenceError(f"{err} at step {self.step}; the last good checkpoint {self.ckpt_path} is intact")
         bar.close()
-        if self.eval_env is not None:
-            self._evaluate(tb)
+        self._final_evaluation(tb)
         self.save()
         tb.close()
         return dict(step=self.step, episodes=self.episode, rows=self.rows)
@@ -390,8 +389,7 @@ class Trainer:
             tb.close()
             raise DivergenceError(f"{err} at step {self.step}; the last good checkpoint {self.ckpt_path} is intact")
         bar.close()
-        if self.eval_env is not None:
-            self._evaluate(tb)
+        self._final_evaluation(tb)
         self.save()
         tb.close()
         return dict(step=self.step, episodes=self.episode, rows=self.rows)
@@ -411,6 +409,12 @@ class Trainer:
             if k not in ("kind", "step", "episode") and isinstance(v, float) and np.isfinite(v):
                 tb.add_scalar(f"train/{k}", v, self.step)
         bar.set_postfix(ret=f"{ep['ret']:.1f}", succ=int(ep["success"]), lam=f"{self.agent.lam:.3f}")
+
+    def _final_evaluation(self, tb) -> None:
+        """Evaluate at the end unless the last episode end already did, at this very step."""
+        last = next((r for r in reversed(self.rows) if r["kind"] == "eval"), None)
+        if self.eval_env is not None and (last is None or last["step"] != self.step):
+            self._evaluate(tb)
 
     def _evaluate(self, tb) -> dict:
         res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes,
