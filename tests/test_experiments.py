@@ -64,6 +64,8 @@ def test_train_evaluate_report_end_to_end(tmp_path, task, capsys):
     assert [int(r["step"]) for r in evals][0] == 0 and len(evals) >= 2  # the curve starts at the warm start
     assert main(["evaluate", str(trial), "--episodes", "1", "--json", str(tmp_path / "e.json")]) == 0
     assert json.loads((tmp_path / "e.json").read_text())["eval_episodes"] == 1
+    assert main(["evaluate", str(trial), "--episodes", "1", "--stochastic", "--json", str(tmp_path / "s.json")]) == 0
+    assert json.loads((tmp_path / "s.json").read_text())["deterministic"] is False
     assert main(["report", str(runs), "--out", str(tmp_path / "rep")]) == 0
     assert "csac" in (tmp_path / "rep" / "summary.csv").read_text()
 

@@ -144,7 +144,7 @@ def cmd_evaluate(args) -> int:
     from .experiments.evaluate import evaluate_checkpoint, format_table
 
     res = evaluate_checkpoint(args.checkpoint, episodes=args.episodes, split=args.split, seed=args.seed,
-                              per_episode=True)
+                              per_episode=True, deterministic=not args.stochastic)
     res["name"] = f"{res['method']} ({res['task']})"
     print(format_table([res]))
     out = args.json or str(Path(args.checkpoint).with_suffix("")) + f"-eval-{args.split}.json"
@@ -249,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", default="test", choices=["train", "test", "sample"])
     p.add_argument("--seed", type=int, default=0, help="episode seeds seed, seed + 1, ...")
     p.add_argument("--json", default=None, help="output file (default: beside the checkpoint)")
+    p.add_argument("--stochastic", action="store_true", help="sample the policy's actions (default: their mean)")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("reproduce", help="the grid tasks x methods x seeds of a config file (resumable)")

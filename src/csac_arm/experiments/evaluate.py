@@ -42,15 +42,17 @@ def load_agent(checkpoint: str | Path, device: str = "cpu"):
 
 
 def evaluate_checkpoint(checkpoint: str | Path, episodes: int = 50, split: str = "test", seed: int = 0,
-                        per_episode: bool = False) -> dict:
+                        per_episode: bool = False, deterministic: bool = True) -> dict:
     """The metrics of ``checkpoint`` over ``episodes`` held-out episodes (seeds seed...)."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     cfg, agent = load_agent(checkpoint)
     env = make_env_for(cfg, split)
-    res = evaluate_policy(agent, env, ObsAdapter(env.observation_space), episodes, seed=seed, per_episode=per_episode)
+    res = evaluate_policy(agent, env, ObsAdapter(env.observation_space), episodes, seed=seed, per_episode=per_episode,
+                          deterministic=deterministic)
     res.update(checkpoint=str(checkpoint), task=cfg.task, method=cfg.agent.method, obs=cfg.obs,
-               control_mode=cfg.control_mode, train_steps=cfg.steps, split=split, eval_episodes=episodes)
+               control_mode=cfg.control_mode, train_steps=cfg.steps, split=split, eval_episodes=episodes,
+               deterministic=deterministic)
     return res
 
 

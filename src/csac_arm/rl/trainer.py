@@ -448,18 +448,19 @@ def to_env_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarra
 
 
 def evaluate_policy(agent: Agent, env, adapt: ObsAdapter, episodes: int, seed: int = 0,
-                    per_episode: bool = False) -> dict:
+                    per_episode: bool = False, deterministic: bool = True) -> dict:
     """Deterministic-policy metrics over ``episodes`` (seeds seed, seed + 1, ...): success rate,
     mean return, total energy (sum over steps of mean ||qdot||^2), mechanical work (J) and
     constraint cost per episode, steps to success (successful episodes). ``per_episode`` adds
-    the lists under 'episodes'."""
+    the lists under 'episodes'; ``deterministic=False`` samples the policy's actions instead
+    of taking their mean."""
     eps = []
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
         ep = dict(ret=0.0, energy=0.0, work=0.0, cost=0.0, steps=0, success=False, steps_to_success=None)
         for t in range(10_000):
             vec, pts, mask = adapt(obs)
-            a = agent.act(vec, pts, mask, deterministic=True)
+            a = agent.act(vec, pts, mask, deterministic=deterministic)
             obs, r, term, trunc, info = env.step(to_env_action(a, env.action_space.low, env.action_space.high))
             ep["ret"] += float(r)
             ep["energy"] += float(info.get("energy", 0.0))
