@@ -123,17 +123,13 @@ def cmd_train(args) -> int:
 
 
 def cmd_demos(args) -> int:
-    from .rl.demos import collect_demos, save_demos
+    from .rl.demos import write_demos
     from .rl.trainer import TrainConfig, make_env_for
 
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, seed=args.seed)
-    env = make_env_for(cfg, args.split)
-    demos = collect_demos(env, args.episodes, noise=args.noise, seed=args.seed)
     out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
-    meta = dict(task=args.task, obs=args.obs, control_mode=args.control_mode, episodes=args.episodes,
-                noise=args.noise, seed=args.seed, obs_dim=int(demos["obs"].shape[1]),
-                energy_beta=float(env.unwrapped.cfg.energy_beta), split=args.split)
-    save_demos(out, demos, meta)
+    demos = write_demos(out, make_env_for(cfg, args.split), args.episodes, noise=args.noise, seed=args.seed,
+                        meta=dict(task=args.task, obs=args.obs, control_mode=args.control_mode, split=args.split))
     print(f"{out}: {len(demos['reward'])} transitions from {args.episodes} episodes, "
           f"success {100 * demos['success'].mean():.0f} %, mean per-step cost {demos['cost'].mean():.4f}")
     return 0

@@ -11,54 +11,35 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from ..common.io import atomic_write_bytes, atomic_write_json, write_video
 from ..envs import make_env
 from ..envs.oracle import _video_frame
 from ..rl.buffer import ObsAdapter
 from ..rl.export import POLICIES_DIR
-from ..rl.trainer import to_env_action
+from ..rl.trainer import evaluate_policy
 from .evaluate import load_agent
 from .grid import TASKS
 from .oracle_eval import evaluate_oracle
 
 
-def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | None, video_episodes: int = 2,
-                   progress: bool = True) -> dict:
+def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | None, video_episodes: int = 2) -> dict:
     """The shipped policy's metrics on ``episodes`` held-out episodes, and its video."""
     cfg, agent = load_agent(policy_file)
     if cfg.obs != "state":
         raise ValueError(f"{policy_file}: the demo runs state-observation policies; this one uses {cfg.obs!r}")
     env = make_env(cfg.task, obs_mode="state", control_mode=cfg.control_mode, split="test",
                    render_mode="rgb_array" if video else None)
-    adapt = ObsAdapter(env.observation_space)
-    rows, frames = [], []
-    for k in tqdm(range(episodes), desc=f"policy {cfg.task}", unit="ep", disable=not progress):
-        obs, _ = env.reset(seed=seed + k)
-        ep = dict(energy=0.0, cost=0.0, power=0.0, steps=0, steps_to_success=None, success=False)
-        while True:
-            a = agent.act(adapt(obs)[0], deterministic=True)
-            obs, _, term, trunc, info = env.step(to_env_action(a, env.action_space.low, env.action_space.high))
-            ep["steps"] += 1
-            for key in ("energy", "cost", "power"):
-                ep[key] += float(info[key])
-            if video and k < video_episodes:
-                frames.append(_video_frame(env, obs))
-            if info.get("success") and not ep["success"]:
-                ep["success"], ep["steps_to_success"] = True, ep["steps"]
-            if term or trunc:
-                break
-        rows.append(ep)
+    frames = []
+    record = (lambda k, obs: frames.append(_video_frame(env, obs)) if k < video_episodes else None) if video else None
+    res = evaluate_policy(agent, env, ObsAdapter(env.observation_space), episodes, seed=seed, per_episode=True,
+                          on_step=record)
     env.close()
     if video:
         write_video(video, frames, fps=env.metadata["render_fps"])
-    ok = [r["steps_to_success"] for r in rows if r["success"]]
-    return dict(task=cfg.task, who="CSAC policy", episodes=episodes,
-                success_rate=float(np.mean([r["success"] for r in rows])),
-                steps_to_success=float(np.mean(ok)) if ok else float("nan"),
-                energy=float(np.mean([r["energy"] for r in rows])), cost=float(np.mean([r["cost"] for r in rows])),
-                power=float(np.mean([r["power"] for r in rows])), video=str(video) if video else None, rows=rows)
+    rows = res.pop("episodes")
+    return dict(res, task=cfg.task, who="CSAC policy", episodes=episodes, power=res["work"], rows=rows,
+                video=str(video) if video else None)
 
 
 def run_demo(out: str | Path = "out/demo", episodes: int = 5, seed: int = 0, policies: str | Path = POLICIES_DIR,
@@ -70,7 +51,7 @@ def run_demo(out: str | Path = "out/demo", episodes: int = 5, seed: int = 0, pol
     for task in TASKS:
         pol = policies / f"{task}.pt"
         if pol.exists():
-            results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4", progress=progress))
+            results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4"))
         orc = evaluate_oracle(task, episodes=episodes, split="test", seed=seed, progress=progress,
                               video=None if pol.exists() else out / f"{task}.mp4")
         results.append(dict(orc, who="scripted oracle"))

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..common.io import atomic_write_json
 from ..rl.agent import METHODS, AgentConfig
-from ..rl.trainer import TrainConfig
+from ..rl.trainer import TrainConfig, train_config_from_dict
 
 TASKS = ("open-door", "open-drawer", "turn-valve")
 INITS = ("demo", "scratch")
@@ -83,22 +83,15 @@ class ExperimentConfig:
         return [(t, m, i, s) for i in self.inits for t in self.tasks for m in self.methods for s in self.seeds]
 
     def train_config(self, task: str, method: str, init: str, seed: int, demos: str | None) -> TrainConfig:
-        agent_kw = dict(self.agent)
-        if "budget" in agent_kw:
-            agent_kw["budget"] = tuple(tuple(p) for p in agent_kw["budget"])
-        if "hidden" in agent_kw:
-            agent_kw["hidden"] = tuple(agent_kw["hidden"])
-        if self.gpus_per_trial > 0:
-            agent_kw["device"] = "cuda"
-        agent = AgentConfig(method=method, **agent_kw)
+        agent = dict(self.agent, method=method) | ({"device": "cuda"} if self.gpus_per_trial > 0 else {})
         kw = dict(self.train)
         if init == "scratch":
             kw.update(demos=None, bc_steps=0, critic_warmup=0)
             kw.update(self.scratch)
-            agent = replace(agent, bc_weight=0.0)
+            agent["bc_weight"] = 0.0
         else:
             kw["demos"] = demos
-        return TrainConfig(task=task, seed=seed, agent=agent, **kw)
+        return train_config_from_dict(dict(kw, task=task, seed=seed, agent=agent))
 
 
 def experiment_from_dict(raw: dict, where: str = "experiment config") -> ExperimentConfig:
@@ -140,14 +133,11 @@ def demo_file(runs: Path, exp: ExperimentConfig, cfg: TrainConfig) -> Path:
     task, obs, control_mode, split = cfg.task, cfg.obs, cfg.control_mode, cfg.train_split
     path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}.npz"
     if not path.exists():
-        from ..rl.demos import collect_demos, save_demos
+        from ..rl.demos import write_demos
         from ..rl.trainer import make_env_for
 
-        env = make_env_for(cfg, split)
-        demos = collect_demos(env, exp.demo_episodes, noise=exp.demo_noise, seed=0)
-        save_demos(path, demos, dict(task=task, obs=obs, control_mode=control_mode, episodes=exp.demo_episodes,
-                                     noise=exp.demo_noise, seed=0, obs_dim=int(demos["obs"].shape[1]), split=split,
-                                     energy_beta=float(env.unwrapped.cfg.energy_beta)))
+        write_demos(path, make_env_for(cfg, split), exp.demo_episodes, noise=exp.demo_noise, seed=0,
+                    meta=dict(task=task, obs=obs, control_mode=control_mode, split=split))
     return path
 
 

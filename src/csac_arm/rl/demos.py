@@ -58,6 +58,17 @@ def save_demos(path: str | Path, demos: dict, meta: dict) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
+def write_demos(path: str | Path, env, episodes: int, noise: float, seed: int, meta: dict,
+                progress: bool = True) -> dict:
+    """Collect ``episodes`` noisy oracle episodes on ``env`` and save them to ``path``; the
+    meta records ``meta`` plus episodes, noise, seed, obs_dim and the env's energy_beta
+    (a run refuses demonstrations made at another energy scale)."""
+    demos = collect_demos(env, episodes, noise=noise, seed=seed, progress=progress)
+    save_demos(path, demos, dict(meta, episodes=episodes, noise=noise, seed=seed, obs_dim=int(demos["obs"].shape[1]),
+                                 energy_beta=float(env.unwrapped.cfg.energy_beta)))
+    return demos
+
+
 def load_demos(path: str | Path, obs_dim: int, act_dim: int) -> tuple[ReplayBuffer, dict]:
     """A replay buffer holding the demonstrations of ``path``; checks they fit the run."""
     path = Path(path)

@@ -11,7 +11,9 @@ The spec JSON beside the model lists the inputs, the vector's layout and the act
 
 from __future__ import annotations
 
+import io
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -113,15 +115,11 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     final = json.loads((run / "eval.json").read_text()) if (run / "eval.json").exists() else None
     if final:
         final = {k: v for k, v in final.items() if k != "episodes"}
-    from dataclasses import asdict
-
     state = dict(config=asdict(cfg),
                  agent=dict(actor=agent.actor.state_dict(),
                             encoder=agent.encoder.state_dict() if agent.encoder is not None else None),
                  provenance=dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final,
                                  note=note))
-    import io
-
     buf = io.BytesIO()
     torch.save(state, buf)
     atomic_write_bytes(out, buf.getvalue())

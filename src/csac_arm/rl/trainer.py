@@ -211,15 +211,14 @@ class Trainer:
         self._next_eval, self._next_ckpt = state["next_eval"], state["next_ckpt"]
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
-        self._env_rng_state = state["env_rng"]
-        self._env_rng_states = state.get("env_rngs", [state["env_rng"]])
+        self._env_rng_states = state.get("env_rngs") or [state["env_rng"]]  # env_rng: older checkpoints
 
     def save(self) -> None:
         state = dict(agent=self.agent.state_dict(), buffer=self.buffer.state_dict() if self.cfg.save_buffer else None,
                      step=self.step, episode=self.episode, rows=self.rows, recent_costs=self.recent_costs,
                      wall_s=self.wall_s,
                      next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state,
-                     torch_rng=torch.get_rng_state(), env_rng=self.env.unwrapped.np_random.bit_generator.state,
+                     torch_rng=torch.get_rng_state(),
                      env_rngs=[e.unwrapped.np_random.bit_generator.state for e in self.envs],
                      config=asdict(self.cfg))
         buf = io.BytesIO()
@@ -243,17 +242,22 @@ class Trainer:
         atomic_write_bytes(self.out / "progress.csv", buf.getvalue().encode())
 
     # ------------------------------------------------------------------ loop
-    def _policy_action(self, obs) -> np.ndarray:
-        """A normalised action in [-1, 1] (what the buffer stores)."""
+    def _actions(self, flat: list[tuple]) -> np.ndarray:
+        """Normalised actions (N, A) in [-1, 1] (what the buffer stores) for N adapted observations."""
+        n = len(flat)
         if self.step < self.cfg.start_steps:
-            return self.rng.uniform(-1.0, 1.0, size=self.act_low.shape).astype(np.float32)
-        vec, pts, mask = self.adapt(obs)
-        return self.agent.act(vec, pts, mask)
+            return self.rng.uniform(-1.0, 1.0, size=(n,) + self.act_low.shape).astype(np.float32)
+        stack = lambda i: None if flat[0][i] is None else np.stack([f[i] for f in flat])  # noqa: E731
+        return self.agent.act_batch(stack(0), stack(1), stack(2))
 
     def train(self, stop_after: int | None = None) -> dict:
         """Run to ``cfg.steps`` (resuming from the checkpoint if any). ``stop_after`` ends the
-        process-like run abruptly at that step, without saving (an interruption, for tests)."""
-        cfg = self.cfg
+        process-like run abruptly at that step, without saving (an interruption, for tests).
+
+        Every env steps once per iteration under one batched policy pass, then the updates for
+        those steps run; episode ends are logged, evaluated and checkpointed before the ended
+        envs reset, so that a checkpoint holds the generator state their next reset starts from."""
+        cfg, n = self.cfg, self.cfg.num_envs
         from torch.utils.tensorboard import SummaryWriter
 
         tb = SummaryWriter(self.out / "tb", purge_step=self.step)
@@ -264,51 +268,58 @@ class Trainer:
                 self.agent.update(self.demos.sample(cfg.batch_size, self.rng, self.agent.device), 0, actor=False)
         if self.step == 0 and self.eval_env is not None and not any(r["kind"] == "eval" for r in self.rows):
             self._evaluate(tb)  # the starting point of the learning curve (after any warm start)
-        if cfg.num_envs > 1:
-            return self._train_vector(tb, stop_after)
         if self.step == 0:
-            obs, _ = self.env.reset(seed=cfg.seed)
+            obs = [e.reset(seed=cfg.seed + 1000 * i)[0] for i, e in enumerate(self.envs)]
         else:  # resume at the episode boundary the checkpoint was taken at
-            self.env.unwrapped.np_random.bit_generator.state = self._env_rng_state
-            obs, _ = self.env.reset()
-        ep = dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)
-        last = {}
-        updates, t_updates = 0, 0.0
-        bar = tqdm(total=cfg.steps, initial=self.step, desc=f"{cfg.agent.method} {cfg.task}", unit="step",
-                   disable=not self.progress)
+            for e, st in zip(self.envs, self._env_rng_states):
+                e.unwrapped.np_random.bit_generator.state = st
+            obs = [e.reset()[0] for e in self.envs]
+        flat = [self.adapt(o) for o in obs]
+        new_ep = lambda: dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)  # noqa: E731
+        eps, last, updates, t_updates = [new_ep() for _ in range(n)], {}, 0, 0.0
+        bar = tqdm(total=cfg.steps, initial=self.step, desc=f"{cfg.agent.method} {cfg.task}" + (f" x{n}" if n > 1 else ""),
+                   unit="step", disable=not self.progress)
         try:
             while self.step < cfg.steps:
                 if stop_after is not None and self.step >= stop_after:
                     bar.close()
                     tb.close()
                     return dict(step=self.step, episodes=self.episode, rows=self.rows, interrupted=True)
-                action = self._policy_action(obs)
-                next_obs, reward, term, trunc, info = self.env.step(to_env_action(action, self.act_low, self.act_high))
-                cost = float(info.get("cost", 0.0))
-                self.buffer.add(self.adapt(obs), action, reward, cost, self.adapt(next_obs), term)
-                obs = next_obs
-                self.step += 1
-                ep["ret"] += reward
-                ep["cost"] += cost
-                ep["energy"] += float(info.get("energy", 0.0))
-                ep["power"] += float(info.get("power", 0.0))
-                ep["len"] += 1
-                ep["success"] = ep["success"] or bool(info.get("success", False))
+                acts = self._actions(flat)
+                ended = []
+                for i, env in enumerate(self.envs):
+                    nxt, reward, term, trunc, info = env.step(to_env_action(acts[i], self.act_low, self.act_high))
+                    cost = float(info.get("cost", 0.0))
+                    nxt_flat = self.adapt(nxt)
+                    self.buffer.add(flat[i], acts[i], reward, cost, nxt_flat, term)
+                    flat[i] = nxt_flat
+                    self.step += 1
+                    ep = eps[i]
+                    ep["ret"] += reward
+                    ep["cost"] += cost
+                    ep["energy"] += float(info.get("energy", 0.0))
+                    ep["power"] += float(info.get("power", 0.0))
+                    ep["len"] += 1
+                    ep["success"] = ep["success"] or bool(info.get("success", False))
+                    if term or trunc:
+                        ended.append(i)
+                bar.update(n)
                 if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
-                    last, dt = self._update(cfg.updates_per_step)
+                    last, dt = self._update(cfg.updates_per_step * n)
                     t_updates += dt
-                    updates += cfg.updates_per_step
-                bar.update(1)
-                if term or trunc:
-                    self._end_episode(ep, last, updates / max(t_updates, 1e-9), tb, bar)
-                    ep = dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)
+                    updates += cfg.updates_per_step * n
+                if ended:
+                    for i in ended:
+                        self._end_episode(eps[i], last, updates / max(t_updates, 1e-9), tb, bar)
+                        eps[i] = new_ep()
                     if self.eval_env is not None and self.step >= self._next_eval:
                         self._evaluate(tb)
                         self._next_eval += cfg.eval_every
                     if self.step >= self._next_ckpt:
                         self.save()
                         self._next_ckpt += cfg.checkpoint_every
-                    obs, _ = self.env.reset()
+                    for i in ended:
+                        flat[i] = self.adapt(self.envs[i].reset()[0])
         except DivergenceError as err:
             bar.close()
             tb.close()
@@ -328,71 +339,6 @@ class Trainer:
             batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng, self.agent.device)
             last = self.agent.update(batch, self.step, n_demo=n_demo)
         return last, time.perf_counter() - t0
-
-    def _train_vector(self, tb, stop_after: int | None) -> dict:
-        """The loop for num_envs > 1: every env steps once per iteration under one batched
-        policy pass; each env's episodes are logged and evaluated as with one env."""
-        cfg, n = self.cfg, self.cfg.num_envs
-        if self.step == 0:
-            obs = [e.reset(seed=cfg.seed + 1000 * i)[0] for i, e in enumerate(self.envs)]
-        else:
-            for e, st in zip(self.envs, self._env_rng_states):
-                e.unwrapped.np_random.bit_generator.state = st
-            obs = [e.reset()[0] for e in self.envs]
-        new_ep = lambda: dict(ret=0.0, cost=0.0, energy=0.0, power=0.0, len=0, success=False)  # noqa: E731
-        eps, last, updates, t_updates = [new_ep() for _ in range(n)], {}, 0, 0.0
-        bar = tqdm(total=cfg.steps, initial=self.step, desc=f"{cfg.agent.method} {cfg.task} x{n}", unit="step",
-                   disable=not self.progress)
-        try:
-            while self.step < cfg.steps:
-                if stop_after is not None and self.step >= stop_after:
-                    bar.close()
-                    tb.close()
-                    return dict(step=self.step, episodes=self.episode, rows=self.rows, interrupted=True)
-                flat = [self.adapt(o) for o in obs]
-                if self.step < cfg.start_steps:
-                    acts = self.rng.uniform(-1.0, 1.0, size=(n,) + self.act_low.shape).astype(np.float32)
-                else:
-                    stack = lambda i: None if flat[0][i] is None else np.stack([f[i] for f in flat])  # noqa: E731
-                    acts = self.agent.act_batch(stack(0), stack(1), stack(2))
-                ended = False
-                for i, env in enumerate(self.envs):
-                    nxt, reward, term, trunc, info = env.step(to_env_action(acts[i], self.act_low, self.act_high))
-                    cost = float(info.get("cost", 0.0))
-                    self.buffer.add(flat[i], acts[i], reward, cost, self.adapt(nxt), term)
-                    self.step += 1
-                    ep = eps[i]
-                    ep["ret"] += reward
-                    ep["cost"] += cost
-                    ep["energy"] += float(info.get("energy", 0.0))
-                    ep["power"] += float(info.get("power", 0.0))
-                    ep["len"] += 1
-                    ep["success"] = ep["success"] or bool(info.get("success", False))
-                    obs[i] = nxt
-                    if term or trunc:
-                        self._end_episode(ep, last, updates / max(t_updates, 1e-9), tb, bar)
-                        eps[i], obs[i], ended = new_ep(), env.reset()[0], True
-                bar.update(n)
-                if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
-                    last, dt = self._update(cfg.updates_per_step * n)
-                    t_updates += dt
-                    updates += cfg.updates_per_step * n
-                if ended:
-                    if self.eval_env is not None and self.step >= self._next_eval:
-                        self._evaluate(tb)
-                        self._next_eval += cfg.eval_every
-                    if self.step >= self._next_ckpt:
-                        self.save()
-                        self._next_ckpt += cfg.checkpoint_every
-        except DivergenceError as err:
-            bar.close()
-            tb.close()
-            raise DivergenceError(f"{err} at step {self.step}; the last good checkpoint {self.ckpt_path} is intact")
-        bar.close()
-        self._final_evaluation(tb)
-        self.save()
-        tb.close()
-        return dict(step=self.step, episodes=self.episode, rows=self.rows)
 
     def _end_episode(self, ep: dict, last: dict, ups: float, tb, bar) -> None:
         self.episode += 1
@@ -448,12 +394,12 @@ def to_env_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarra
 
 
 def evaluate_policy(agent: Agent, env, adapt: ObsAdapter, episodes: int, seed: int = 0,
-                    per_episode: bool = False, deterministic: bool = True) -> dict:
+                    per_episode: bool = False, deterministic: bool = True, on_step=None) -> dict:
     """Deterministic-policy metrics over ``episodes`` (seeds seed, seed + 1, ...): success rate,
     mean return, total energy (sum over steps of mean ||qdot||^2), mechanical work (J) and
     constraint cost per episode, steps to success (successful episodes). ``per_episode`` adds
     the lists under 'episodes'; ``deterministic=False`` samples the policy's actions instead
-    of taking their mean."""
+    of taking their mean; ``on_step(episode, obs)`` is called after every step (videos)."""
     eps = []
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
@@ -467,6 +413,8 @@ def evaluate_policy(agent: Agent, env, adapt: ObsAdapter, episodes: int, seed: i
             ep["work"] += float(info.get("power", 0.0))
             ep["cost"] += float(info.get("cost", 0.0))
             ep["steps"] = t + 1
+            if on_step is not None:
+                on_step(k, obs)
             if info.get("success") and ep["steps_to_success"] is None:
                 ep["steps_to_success"], ep["success"] = t + 1, True
             if term or trunc:
