@@ -25,7 +25,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from csac_arm.common.io import atomic_write_json  # noqa: E402
 from csac_arm.rl.agent import AgentConfig  # noqa: E402
-from csac_arm.rl.trainer import Trainer, TrainConfig  # noqa: E402
+from csac_arm.rl.config import TrainConfig  # noqa: E402
+from csac_arm.rl.trainer import Trainer  # noqa: E402
 
 
 def collect_rate(n: int, steps: int) -> float:

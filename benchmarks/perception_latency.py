@@ -32,9 +32,9 @@ import csac_arm
 from csac_arm.common.io import atomic_write_json
 from csac_arm.envs.oracle import ScriptedOracle
 from csac_arm.perception.lifting import from_world, lift, pixel_rays, to_world
+from csac_arm.perception.loading import load_segmenter
 from csac_arm.perception.pointnet import PointNet
 from csac_arm.perception.sampling import PartPointSampler
-from csac_arm.perception.train_seg import load_segmenter
 from csac_arm.perception.uncertainty import UncertainSegmenter
 
 

@@ -4,7 +4,7 @@
 #   2. a virtual environment in .venv (override with VENV=...);
 #   3. PyTorch's CPU wheel, pinned, BEFORE the package: an open-ended 'torch' requirement
 #      installed first would pull a CUDA build of several GB;
-#   4. the package itself, editable, with its test extras.
+#   4. the package itself, editable, with its test extras (pytest, the ruff linter).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${VENV:-.venv}
@@ -29,7 +29,8 @@ if ! "$VENV/bin/python" -c "import torch, sys; sys.exit(torch.__version__.split(
   echo "setup: installing torch==$TORCH (CPU wheel)"
   pip install "torch==$TORCH"
 fi
-if ! "$VENV/bin/python" -c "import csac_arm, pytest, ray.tune, onnxruntime, onnxscript" 2>/dev/null; then
+if ! "$VENV/bin/python" -c "import csac_arm, pytest, ray.tune, onnxruntime, onnxscript" 2>/dev/null \
+    || [ ! -x "$VENV/bin/ruff" ]; then
   echo "setup: installing csac_arm and its dependencies"
   pip install -e ".[test]"
 fi

@@ -7,7 +7,8 @@ import pytest
 
 from csac_arm.envs import OpenDoorEnv
 from csac_arm.envs.objects import PART_ID, load_custom_object
-from csac_arm.envs.oracle import run_oracle_episode
+from csac_arm.envs.oracle import ScriptedOracle
+from csac_arm.rl.rollout import run_episode
 
 MJCF = """
 <mujoco model="flap">
@@ -57,8 +58,8 @@ def test_custom_object_runs_in_env(tmp_path):
 
 def test_oracle_opens_custom_object(tmp_path):
     env = OpenDoorEnv(objects=[load_custom_object(write_object(tmp_path))], split="test")
-    results = [run_oracle_episode(env, seed=s) for s in range(3)]
-    assert sum(r["success"] for r in results) >= 2, results
+    results = [run_episode(env, ScriptedOracle(), seed=s) for s in range(3)]
+    assert sum(r.success for r in results) >= 2, results
 
 
 @pytest.mark.parametrize("override, message", [

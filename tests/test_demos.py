@@ -7,8 +7,9 @@ import torch
 from csac_arm.cli import main
 from csac_arm.rl.agent import AgentConfig
 from csac_arm.rl.buffer import ReplayBuffer
+from csac_arm.rl.config import TrainConfig
 from csac_arm.rl.demos import load_demos, mixed_batch
-from csac_arm.rl.trainer import Trainer, TrainConfig
+from csac_arm.rl.trainer import Trainer
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def test_demo_file_round_trips(demo_file):
 
 def test_batch_holds_the_demo_fraction():
     online, demos = ReplayBuffer(100, 3, 2), ReplayBuffer(100, 3, 2)
-    for i in range(100):
+    for _ in range(100):
         online.add((np.zeros(3), None, None), np.zeros(2), 0.0, 0.0, (np.zeros(3), None, None), False)
         demos.add((np.zeros(3), None, None), np.zeros(2), 1.0, 0.5, (np.zeros(3), None, None), False)
     b = mixed_batch(online, demos, 256, 0.5, np.random.default_rng(0))
@@ -57,7 +58,7 @@ def test_seeded_run_with_demos_is_reproducible(demo_file, tmp_path):
 
 def test_bc_raises_the_demo_likelihood_and_warmup_leaves_the_actor(demo_file):
     from csac_arm.rl.agent import Agent
-    from csac_arm.rl.trainer import behaviour_cloning
+    from csac_arm.rl.bc import behaviour_cloning
 
     demos, _ = load_demos(demo_file, 31, 8)
     agent = Agent(31, 8, AgentConfig(method="csac", hidden=(64, 64)))

@@ -54,7 +54,7 @@ def test_reward_terms_and_cost_channels(env_id):
         assert set(terms) == {"reach", "align", "goal", "vis", "grasp"}
         expected = sum(getattr(w, k) * v for k, v in terms.items())
         assert reward == pytest.approx(expected)
-        assert info["cost"] >= 0 and info["energy"] >= 0 and info["power"] >= 0
+        assert info["cost"] >= 0 and info["energy"] >= 0 and info["work"] >= 0
         assert info["cost"] == pytest.approx(env.unwrapped.cfg.energy_beta * info["energy"])
         assert 0 <= terms["reach"] <= 1 and -1 <= terms["align"] <= 1 and terms["grasp"] in (0.0, 0.5, 1.0)
     assert env.unwrapped.cfg.reward.grasp == (0.0 if "Valve" in env_id else 1.0)

@@ -117,11 +117,14 @@ def test_report_writes_every_table_and_figure(tmp_path):
 def test_export_onnx_matches_pytorch_and_ship_policy(tmp_path):
     import onnxruntime as ort
 
-    from csac_arm.experiments.evaluate import load_agent
-    from csac_arm.rl.buffer import ObsAdapter
-    from csac_arm.rl.export import flat_obs, load_spec
-    from csac_arm.rl.trainer import Trainer, TrainConfig, make_env_for, to_env_action
     from csac_arm.rl.agent import AgentConfig
+    from csac_arm.rl.buffer import ObsAdapter
+    from csac_arm.rl.checkpoint import load_agent
+    from csac_arm.rl.config import TrainConfig
+    from csac_arm.rl.env_factory import make_env_for
+    from csac_arm.rl.export import flat_obs, load_spec
+    from csac_arm.rl.rollout import to_env_action
+    from csac_arm.rl.trainer import Trainer
 
     cfg = TrainConfig(task="open-door", steps=120, start_steps=50, update_after=50, batch_size=32, eval_every=0,
                       checkpoint_every=100, agent=AgentConfig(hidden=(32, 32)))
@@ -152,10 +155,11 @@ def test_export_with_point_cloud_encoder(tmp_path):
     import onnxruntime as ort
     import torch
 
-    from csac_arm.experiments.evaluate import load_agent
     from csac_arm.rl.agent import AgentConfig
+    from csac_arm.rl.checkpoint import load_agent
+    from csac_arm.rl.config import TrainConfig
     from csac_arm.rl.export import export_onnx, flat_obs
-    from csac_arm.rl.trainer import Trainer, TrainConfig
+    from csac_arm.rl.trainer import Trainer
 
     cfg = TrainConfig(task="open-drawer", obs="points-gt", steps=60, start_steps=30, update_after=30, batch_size=16,
                       eval_every=0, checkpoint_every=100, agent=AgentConfig(hidden=(32, 32), encoder="shared"))

@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from csac_arm.envs.objects import (CATEGORIES, PART_CLASSES, TEST_IDS, TRAIN_IDS, draw_instance, make_object,
-                                   split_ids)
+from csac_arm.envs.objects import CATEGORIES, PART_CLASSES, TEST_IDS, TRAIN_IDS, draw_instance, make_object, split_ids
 
 
 @pytest.mark.parametrize("category", CATEGORIES)

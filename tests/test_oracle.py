@@ -3,7 +3,8 @@
 import pytest
 
 from csac_arm import make_env
-from csac_arm.envs.oracle import run_oracle_episode
+from csac_arm.envs.oracle import ScriptedOracle
+from csac_arm.rl.rollout import run_episode
 
 pytestmark = pytest.mark.slow
 
@@ -11,15 +12,15 @@ pytestmark = pytest.mark.slow
 @pytest.mark.parametrize("task, need", [("open-door", 4), ("open-drawer", 4), ("turn-valve", 3)])
 def test_oracle_solves_heldout_instances(task, need):
     env = make_env(task, split="test")
-    results = [run_oracle_episode(env, seed=100 + s) for s in range(5)]
-    assert sum(r["success"] for r in results) >= need, [(r["object"], r["phase"], r["progress"]) for r in results]
+    results = [run_episode(env, ScriptedOracle(), seed=100 + s) for s in range(5)]
+    assert sum(r.success for r in results) >= need, [(r.object, r.progress) for r in results]
     for r in results:
-        assert r["physics_error"] is None
-        if r["success"]:
-            assert r["steps_to_success"] <= 100 and r["energy"] > 0
+        assert r.physics_error is None
+        if r.success:
+            assert r.steps_to_success <= 100 and r.energy > 0
 
 
 def test_oracle_in_ee_delta_mode():
     env = make_env("open-drawer", split="test", control_mode="ee_delta")
-    results = [run_oracle_episode(env, seed=200 + s) for s in range(4)]
-    assert sum(r["success"] for r in results) >= 2, [(r["object"], r["phase"], r["progress"]) for r in results]
+    results = [run_episode(env, ScriptedOracle(), seed=200 + s) for s in range(4)]
+    assert sum(r.success for r in results) >= 2, [(r.object, r.progress) for r in results]

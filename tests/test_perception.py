@@ -150,8 +150,7 @@ def test_wrapper_with_frozen_encoder_gives_feature():
 
 
 def test_weights_errors_name_the_file_and_the_fix(tmp_path):
-    from csac_arm.perception.pretrain import load_encoder
-    from csac_arm.perception.train_seg import load_segmenter
+    from csac_arm.perception.loading import load_encoder, load_segmenter
 
     with pytest.raises(FileNotFoundError, match="train-seg"):
         load_segmenter(tmp_path / "none.pt")
@@ -174,8 +173,7 @@ def test_wrapper_rejects_wrong_depth_shape():
 
 
 def test_shipped_weights_load():
-    from csac_arm.perception.pretrain import load_encoder
-    from csac_arm.perception.train_seg import load_segmenter
+    from csac_arm.perception.loading import load_encoder, load_segmenter
 
     seg = load_segmenter()
     assert seg.cfg.in_channels == 3 and not seg.training

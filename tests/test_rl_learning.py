@@ -7,8 +7,9 @@ import torch
 
 from csac_arm.rl.agent import Agent, AgentConfig
 from csac_arm.rl.buffer import ReplayBuffer
+from csac_arm.rl.config import TrainConfig
 from csac_arm.rl.toy import TradeoffCMDP
-from csac_arm.rl.trainer import Trainer, TrainConfig
+from csac_arm.rl.trainer import Trainer
 
 pytestmark = pytest.mark.slow
 
@@ -57,7 +58,7 @@ def test_sac_learns_pendulum(tmp_path):
                       checkpoint_every=100_000, save_buffer=False, agent=AgentConfig(method="sac"))
     trainer = Trainer(cfg, tmp_path / "pendulum", progress=False)
     trainer.train()
-    from csac_arm.rl.trainer import evaluate_policy
+    from csac_arm.rl.rollout import evaluate_policy
 
     res = evaluate_policy(trainer.agent, trainer.env, trainer.adapt, episodes=10, seed=123)
     assert res["ret"] >= -250, res

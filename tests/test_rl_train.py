@@ -5,14 +5,14 @@ import pytest
 import torch
 
 from csac_arm.rl.agent import AgentConfig
-from csac_arm.rl.trainer import Trainer, TrainConfig
+from csac_arm.rl.config import TrainConfig
+from csac_arm.rl.trainer import Trainer
 
 
 def tiny(task="open-drawer", obs="state", method="csac", steps=300, **kw):
-    encoder = "shared" if obs in ("points-gt", "points") else "none"
     return TrainConfig(task=task, obs=obs, steps=steps, start_steps=100, update_after=100, batch_size=64,
                        eval_every=0, checkpoint_every=100, **kw,
-                       agent=AgentConfig(method=method, encoder=encoder, hidden=(64, 64)))
+                       agent=AgentConfig(method=method, hidden=(64, 64)))
 
 
 def test_resume_gives_the_same_numbers(tmp_path):

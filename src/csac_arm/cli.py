@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
-from .envs import CONTROL_MODES, TASKS
+from .envs import CONTROL_MODES, TASK_NAMES
+from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -18,11 +18,12 @@ def _add_common(p: argparse.ArgumentParser) -> None:
 
 def cmd_oracle(args) -> int:
     from .common.io import atomic_write_json
-    from .experiments.oracle_eval import evaluate_oracle, format_table
+    from .experiments.oracle_eval import COLUMNS, evaluate_oracle
+    from .experiments.tables import format_table
 
     res = evaluate_oracle(args.task, episodes=args.episodes, split=args.split, seed=args.seed,
                           control_mode=args.control_mode, video=args.video, video_episodes=args.video_episodes)
-    print(format_table([res]))
+    print(format_table([res], COLUMNS))
     if args.video:
         print(f"video: {args.video}")
     if args.json:
@@ -65,7 +66,8 @@ def cmd_train_seg(args) -> int:
 
 def cmd_eval_seg(args) -> int:
     from .envs.objects import PART_CLASSES
-    from .perception.train_seg import DEFAULT_WEIGHTS, evaluate_segmenter
+    from .perception.loading import DEFAULT_WEIGHTS
+    from .perception.train_seg import evaluate_segmenter
 
     res = evaluate_segmenter(args.weights or DEFAULT_WEIGHTS, args.data, args.out)
     print(f"held-out frames: {res['frames']}")
@@ -79,9 +81,8 @@ def cmd_eval_seg(args) -> int:
 
 
 def cmd_pretrain(args) -> int:
+    from .perception.loading import DEFAULT_ENCODER
     from .perception.pretrain import PretrainConfig, pretrain_encoder
-
-    from .perception.pretrain import DEFAULT_ENCODER
 
     args.out = args.out or str(DEFAULT_ENCODER)
     res = pretrain_encoder(args.out, PretrainConfig(episodes=args.episodes, epochs=args.epochs, seed=args.seed))
@@ -94,23 +95,20 @@ def cmd_pretrain(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from .rl.agent import AgentConfig
-    from .rl.trainer import Trainer, TrainConfig
+    from .rl.config import AgentConfig, TrainConfig
+    from .rl.trainer import Trainer
 
+    # Derived fields (the encoder, start_steps/update_after with demos, the theta schedule)
+    # are resolved by the configs themselves, the same way for the grid.
     agent = AgentConfig(method=args.method, device=args.device, multiplier=args.multiplier,
-                        encoder="shared" if args.obs in ("points-gt", "points") else "none",
-                        budget_in_fractions=args.budget_fractions,
-                        budget=((0, 0.060), (0.25, 0.055), (0.5, 0.050), (0.83, 0.045)) if args.budget_fractions
-                        else AgentConfig().budget,
-                        bc_weight=args.bc_weight, lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate)
+                        budget_in_fractions=args.budget_fractions, bc_weight=args.bc_weight,
+                        lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate)
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
                       eval_every=args.eval_every, eval_episodes=args.eval_episodes,
                       checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps,
                       critic_warmup=args.critic_warmup, train_split=args.train_split, num_envs=args.num_envs,
-                      updates_per_step=args.updates_per_step,
-                      start_steps=args.start_steps if args.start_steps is not None else (0 if args.demos else 2000),
-                      update_after=args.update_after if args.update_after is not None else (0 if args.demos else 1000),
-                      agent=agent)
+                      updates_per_step=args.updates_per_step, start_steps=args.start_steps,
+                      update_after=args.update_after, agent=agent)
     out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
     res = Trainer(cfg, out).train()
     evals = [r for r in res["rows"] if r["kind"] == "eval"]
@@ -123,8 +121,9 @@ def cmd_train(args) -> int:
 
 
 def cmd_demos(args) -> int:
+    from .rl.config import TrainConfig
     from .rl.demos import write_demos
-    from .rl.trainer import TrainConfig, make_env_for
+    from .rl.env_factory import make_env_for
 
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, seed=args.seed)
     out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
@@ -137,12 +136,13 @@ def cmd_demos(args) -> int:
 
 def cmd_evaluate(args) -> int:
     from .common.io import atomic_write_json
-    from .experiments.evaluate import evaluate_checkpoint, format_table
+    from .experiments.evaluate import COLUMNS, evaluate_checkpoint
+    from .experiments.tables import format_table
 
     res = evaluate_checkpoint(args.checkpoint, episodes=args.episodes, split=args.split, seed=args.seed,
                               per_episode=True, deterministic=not args.stochastic)
     res["name"] = f"{res['method']} ({res['task']})"
-    print(format_table([res]))
+    print(format_table([res], COLUMNS))
     out = args.json or str(Path(args.checkpoint).with_suffix("")) + f"-eval-{args.split}.json"
     atomic_write_json(out, res)
     print(f"metrics: {out}")
@@ -191,7 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("oracle", help="roll out the scripted oracle: success, steps, energy; optional video")
-    p.add_argument("--task", required=True, choices=sorted(TASKS))
+    p.add_argument("--task", required=True, choices=TASK_NAMES)
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--video", default=None, help="write the first episodes as a video (hand camera beside a "
                                                  "third-person view), e.g. door.mp4")
@@ -209,9 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train", help="train SAC, SAC with an energy penalty, or constrained SAC (resumable)")
     p.add_argument("--task", default="open-door", help="open-door, open-drawer, turn-valve (or a Gymnasium id)")
-    p.add_argument("--method", default="csac", choices=["csac", "sac", "sac-penalty"])
-    p.add_argument("--obs", default="state", choices=["state", "points-gt", "points", "points-gt-frozen",
-                                                      "points-frozen"])
+    p.add_argument("--method", default="csac", choices=METHODS)
+    p.add_argument("--obs", default="state", choices=OBS_KINDS)
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--seed", type=int, default=0)
@@ -235,8 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                                  "0 with --demos)")
     p.add_argument("--update-after", type=int, default=None, help="steps before updates (default 1000; 0 with --demos)")
     p.add_argument("--lambda-lr", type=float, default=1e-3, help="dual ascent step of the multiplier (paper: 1e-3)")
-    p.add_argument("--cost-estimate", default="batch", choices=["batch", "episodes", "critic"],
-                   help="J_c in the multiplier update: batch mean cost, recent episodes' per-step cost, or the cost critic")
+    p.add_argument("--cost-estimate", default="batch", choices=COST_ESTIMATES,
+                   help="J_c in the multiplier update: batch mean cost, recent episodes' per-step cost, the cost "
+                        "critic at sampled actions, or at the mean action (the deployed policy's cost)")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
@@ -274,12 +274,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("demos", help="scripted-oracle demonstrations (with action noise) for demo-seeded training")
-    p.add_argument("--task", default="open-door")
+    p.add_argument("--task", default="open-door", choices=TASK_NAMES)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian noise on the oracle's actions")
     p.add_argument("--split", default="train", choices=["train", "sample"],
                    help="objects: the 4 training instances, or a fresh sampled instance per episode")
-    p.add_argument("--obs", default="state", choices=["state", "points-gt-frozen", "points-frozen"])
+    p.add_argument("--obs", default="state", choices=[k for k in OBS_KINDS if k == "state" or k.endswith("-frozen")])
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None)

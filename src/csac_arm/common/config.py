@@ -64,7 +64,10 @@ class TaskConfig:
     ee_max_rot_delta: float = 0.1
     """ee_delta mode: an action of 1 rotates the tool target by this many radians per step."""
     ik_damping: float = 0.05
-    """Damping lambda of the damped least-squares IK (ee_delta mode and the oracle)."""
+    """Damping lambda of the env's one-step damped least-squares IK (ee_delta mode)."""
+    ik_solve_damping: float = 0.03
+    """Damping of the iterative IK solves (``kinematics.solve_ik``: the oracle's grasp plans
+    and tracking), which converge over many steps and need less damping than one DLS step."""
     arm_init_noise: float = 0.05
     """Uniform noise (rad) added to each joint of the home configuration at reset."""
     image_height: int = 144
@@ -96,6 +99,7 @@ class TaskConfig:
             "ee_max_pos_delta": self.ee_max_pos_delta > 0,
             "ee_max_rot_delta": self.ee_max_rot_delta > 0,
             "ik_damping": self.ik_damping > 0,
+            "ik_solve_damping": self.ik_solve_damping > 0,
             "arm_init_noise": self.arm_init_noise >= 0,
             "image_height": self.image_height > 0,
             "image_width": self.image_width > 0,

@@ -1,4 +1,8 @@
-"""Task environments and their Gymnasium registration."""
+"""Task environments and their Gymnasium registration: the one registry of tasks.
+
+``TASKS`` maps each task's short name to its env class; every other list of tasks (env
+ids, the grid's and the CLI's choices, report and demo order) is derived from it.
+"""
 
 from .base import CONTROL_MODES, OBS_MODES, ArmTaskEnv
 from .open_door import OpenDoorEnv
@@ -6,14 +10,16 @@ from .open_drawer import OpenDrawerEnv
 from .turn_valve import TurnValveEnv
 
 TASKS = {"open-door": OpenDoorEnv, "open-drawer": OpenDrawerEnv, "turn-valve": TurnValveEnv}
-ENV_IDS = {"open-door": "csac_arm/OpenDoor-v0", "open-drawer": "csac_arm/OpenDrawer-v0",
-           "turn-valve": "csac_arm/TurnValve-v0"}
+TASK_NAMES = tuple(TASKS)
+"""Short names of the tasks, in the paper's order."""
+ENV_IDS = {task: f"csac_arm/{cls.__name__.removesuffix('Env')}-v0" for task, cls in TASKS.items()}
+"""Gymnasium ids: csac_arm/OpenDoor-v0, csac_arm/OpenDrawer-v0, csac_arm/TurnValve-v0."""
 
 
 def make_env(task: str, **kwargs) -> ArmTaskEnv:
     """Make a task env by its short name ('open-door', 'open-drawer', 'turn-valve')."""
     if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}; known: {sorted(TASKS)}")
+        raise ValueError(f"unknown task {task!r}; known: {list(TASK_NAMES)}")
     return TASKS[task](**kwargs)
 
 
@@ -28,4 +34,4 @@ def register_envs() -> None:
 
 
 __all__ = ["ArmTaskEnv", "CONTROL_MODES", "ENV_IDS", "OBS_MODES", "OpenDoorEnv", "OpenDrawerEnv", "TASKS",
-           "TurnValveEnv", "make_env", "register_envs"]
+           "TASK_NAMES", "TurnValveEnv", "make_env", "register_envs"]

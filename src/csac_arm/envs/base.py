@@ -29,8 +29,8 @@ from gymnasium import spaces
 
 from ..common.config import RewardScales, TaskConfig
 from . import kinematics, robot
-from .objects import PART_CLASSES, ArticulatedObject, draw_instance, make_object
 from .camera import PartCamera, cheap_gl
+from .objects import PART_CLASSES, ArticulatedObject, draw_instance, make_object
 from .scene import Scene, compile_scene
 
 OBS_MODES = ("proprio", "state", "rgbd")
@@ -213,7 +213,7 @@ class ArmTaskEnv(gym.Env):
         truncated = self._steps >= cfg.max_steps
         if error is not None:
             self._needs_reset = True
-            info = dict(physics_error=error, cost=0.0, energy=0.0, power=0.0, success=False)
+            info = dict(physics_error=error, cost=0.0, energy=0.0, work=0.0, success=False)
             return self._last_obs, 0.0, False, True, info
         energy = sq_speed / cfg.substeps  # mean ||qdot||^2 over the substeps (Eq. 35 without beta)
         progress = self._compute_progress()
@@ -226,7 +226,7 @@ class ArmTaskEnv(gym.Env):
         terminated = bool(ev["success"] and cfg.terminate_on_success)
         self._needs_reset = terminated or truncated
         self._last_obs = self._observe()
-        info = dict(cost=cfg.energy_beta * energy, energy=energy, power=work, reward_terms=terms,
+        info = dict(cost=cfg.energy_beta * energy, energy=energy, work=work, reward_terms=terms,
                     elapsed_steps=self._steps, **ev)
         return self._last_obs, float(reward), terminated, truncated, info
 
@@ -282,7 +282,7 @@ class ArmTaskEnv(gym.Env):
                     align=float(np.clip(d_progress / cfg.align_full_rate, -1.0, 1.0)),
                     goal=float(np.clip(progress, 0.0, 1.0)),
                     vis=float(self._in_view(p)),
-                    grasp=0.5 * self._pads_touching())
+                    grasp=0.5 * self.pads_touching())
 
     def _in_view(self, p: np.ndarray) -> bool:
         sc, d, cfg = self.scene, self.data, self.cfg
@@ -294,7 +294,8 @@ class ArmTaskEnv(gym.Env):
         tan_h = tan_v * cfg.image_width / cfg.image_height
         return abs(pc[0]) / depth < tan_h and abs(pc[1]) / depth < tan_v
 
-    def _pads_touching(self) -> int:
+    def pads_touching(self) -> int:
+        """How many finger pads (0-2) touch the target part now."""
         sc, d = self.scene, self.data
         if d.ncon == 0:
             return 0

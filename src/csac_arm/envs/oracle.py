@@ -15,7 +15,8 @@ axes so that the wrist stays reachable for this arm's long tool: joint6 to TCP i
 0.49 m; knobs may also be gripped across the other diameter) whose pregrasp, grasp and
 whole operating path have IK solutions inside the joint limits and whose pregrasp move
 and grasp do not touch the scene. It acts through the env's own action space
-(joint_delta or ee_delta).
+(joint_delta or ee_delta). Rollouts and videos live with the experiments
+(``rl.rollout.run_episode``, ``experiments.video``).
 """
 
 from __future__ import annotations
@@ -37,6 +38,15 @@ VALVE_PLAN_FRACTION = 0.7  # valves succeed past half the turn: plan a bit beyon
 SITE_BLEND = 0.3  # per step, how much of the hand's drift off the grasp site to correct
 MAX_REGRASPS = 2
 LOST_STEPS = 2  # steps without a pad on the part before the grasp counts as lost
+IK_POS_TOL = 3e-3  # m: a planned IK solution must put the tool this close to the pose
+IK_ROT_TOL = 0.03  # rad: ... and this close in orientation
+IK_LIMIT_MARGIN = 0.05  # rad: ... with joints 1-6 at least this far inside their limits
+PLAN_IK_ITERS = 150  # iterations of a planning IK solve (from a far seed)
+TRACK_IK_ITERS = 25  # iterations of a tracking IK solve (from the current configuration)
+PREGRASP_POSE_TOL = (0.01, 0.05)  # (m, rad): the pregrasp pose counts as reached
+GRASP_REACHED = 0.006  # m: the tool is on the grasp site, start closing
+LEAD_HINGE = 0.15  # rad: how far ahead of the door's or valve's angle the operate pose is carried
+LEAD_SLIDE = 0.04  # m: the same for a drawer
 
 
 class ScriptedOracle:
@@ -111,16 +121,16 @@ class ScriptedOracle:
 
     # ------------------------------------------------------------------ planning
     def _ik(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray, rest: np.ndarray | None = None,
-            iters: int = 150) -> tuple[np.ndarray, bool]:
+            iters: int = PLAN_IK_ITERS) -> tuple[np.ndarray, bool]:
         env, sc, s = self.env, self.env.scene, self._scratch
         s.qpos[:] = env.data.qpos
         s.qpos[sc.arm_qpos] = seed
         lim = env.limits
         q, pe, re = kinematics.solve_ik(sc.model, s, sc.tcp_site, sc.arm_qpos, sc.arm_dof, pos, rot, lim.lower,
-                                        lim.upper, iters=iters, damping=0.03,
+                                        lim.upper, iters=iters, damping=env.cfg.ik_solve_damping,
                                         rest=seed if rest is None else rest, rest_gain=self.rest_gain)
         margin = np.minimum(q - lim.lower, lim.upper - q)[:6].min()
-        return q, bool(pe < 3e-3 and re < 0.03 and margin > 0.05)
+        return q, bool(pe < IK_POS_TOL and re < IK_ROT_TOL and margin > IK_LIMIT_MARGIN)
 
     def _collides(self, q: np.ndarray) -> bool:
         """Whether the robot at arm configuration ``q`` (fingers open for the approach)
@@ -235,7 +245,7 @@ class ScriptedOracle:
             return self._action_to(pos, rot, grip)
         env = self.env
         q_now = env.data.qpos[env.scene.arm_qpos].copy()
-        q_des, _ = self._ik(pos, rot, q_now, rest=rest, iters=25)
+        q_des, _ = self._ik(pos, rot, q_now, rest=rest, iters=TRACK_IK_ITERS)
         # Step the targets by the change from the *actual* configuration: the servos sit a
         # little off their targets (load, contact), and stepping from the targets would
         # leave that offset as a standing error of several mm at the tool.
@@ -255,7 +265,7 @@ class ScriptedOracle:
         # Done once near the planned configuration or at the pose (in ee_delta the arm may
         # reach it in another configuration: the wrist's null space).
         pe, re = self._tool_error(*self._grasp_pose(PREGRASP_DIST))
-        if np.max(np.abs(qpos - self._q_pre)) < PREGRASP_TOL or (pe < 0.01 and re < 0.05):
+        if np.max(np.abs(qpos - self._q_pre)) < PREGRASP_TOL or (pe < PREGRASP_POSE_TOL[0] and re < PREGRASP_POSE_TOL[1]):
             self.phase = "approach"
             return None
         return self._joint_action(self._q_pre, -1.0 if self._regrasps else APPROACH_GRIP)
@@ -265,7 +275,7 @@ class ScriptedOracle:
         tcp, _ = self._tool_frame()
         back = float(np.dot(site - tcp, rot[:, 2]))  # how far the tool still is behind the site
         pos = site - max(0.0, back - APPROACH_STEP) * rot[:, 2]
-        if np.linalg.norm(site - tcp) < 0.006:
+        if np.linalg.norm(site - tcp) < GRASP_REACHED:
             self.phase = "close"
         return self._track(pos, rot, APPROACH_GRIP, self._q_grasp)
 
@@ -280,7 +290,7 @@ class ScriptedOracle:
         return self._track(pos, rot, APPROACH_GRIP + frac * (1.0 - APPROACH_GRIP), self._q_grasp)
 
     def _grasp_lost(self) -> bool:
-        self._lost = self._lost + 1 if self.env._pads_touching() == 0 else 0
+        self._lost = self._lost + 1 if self.env.pads_touching() == 0 else 0
         return self._lost >= LOST_STEPS
 
     def _operate(self) -> np.ndarray:
@@ -288,7 +298,7 @@ class ScriptedOracle:
         q = float(env.data.qpos[sc.obj_qpos])
         q_ref, q_goal = env.goal
         goal = q_ref + self.goal_margin * (q_goal - q_ref)
-        lead = self.lead if self.lead is not None else (0.15 if sc.hinge else 0.04)
+        lead = self.lead if self.lead is not None else (LEAD_HINGE if sc.hinge else LEAD_SLIDE)
         delta = float(np.clip(goal - q, -lead, lead))
         # The hand's pose carried along, pulled part of the way back onto the grasp site so
         # that a slow drift off the handle does not add up over the pull.
@@ -320,42 +330,3 @@ class ScriptedOracle:
             self._start()
             return self.act(obs)
         return self._operate()
-
-
-def run_oracle_episode(env, seed: int | None = None, options: dict | None = None, oracle: ScriptedOracle | None = None,
-                       frames: list | None = None) -> dict:
-    """Roll out one oracle episode; returns its metrics (success, steps, energy, cost, power)."""
-    oracle = oracle or ScriptedOracle()
-    obs, info = env.reset(seed=seed, options=options)
-    oracle.reset(env)
-    total = dict(energy=0.0, cost=0.0, power=0.0, reward=0.0)
-    steps, success, first_success = 0, False, None
-    while True:
-        obs, reward, terminated, truncated, info = env.step(oracle.act(obs))
-        steps += 1
-        total["reward"] += reward
-        for k in ("energy", "cost", "power"):
-            total[k] += info[k]
-        if frames is not None:
-            frames.append(_video_frame(env, obs))
-        if info.get("success") and first_success is None:
-            first_success = steps
-            success = True
-        if terminated or truncated:
-            break
-    return dict(success=success, steps=steps, steps_to_success=first_success, object=env.unwrapped.scene.obj.name,
-                physics_error=info.get("physics_error"), phase=oracle.phase, progress=info.get("progress"), **total)
-
-
-def _video_frame(env, obs) -> np.ndarray:
-    """Third-person view beside the hand camera, one uint8 frame."""
-    base = env.unwrapped
-    scene = base.render() if base.render_mode == "rgb_array" else None
-    hand = obs["rgb"] if "rgb" in obs else base.render_hand_camera()["rgb"]
-    if scene is None:
-        return hand
-    h = scene.shape[0]
-    pad = np.zeros((h, hand.shape[1], 3), np.uint8)
-    top = (h - hand.shape[0]) // 2
-    pad[top:top + hand.shape[0]] = hand
-    return np.concatenate([scene, pad], axis=1)

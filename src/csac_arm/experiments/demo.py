@@ -12,15 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.io import atomic_write_bytes, atomic_write_json, write_video
-from ..envs import make_env
-from ..envs.oracle import _video_frame
-from ..rl.buffer import ObsAdapter
+from ..common.io import atomic_write_bytes, atomic_write_json
+from ..envs import TASK_NAMES, make_env
+from ..rl.checkpoint import load_agent
 from ..rl.export import POLICIES_DIR
-from ..rl.trainer import evaluate_policy
-from .evaluate import load_agent
-from .grid import TASKS
+from ..rl.rollout import evaluate_policy
 from .oracle_eval import evaluate_oracle
+from .tables import PERCENT, format_table
+from .video import VideoRecorder
+
+COLUMNS = (("task", "task", ""), ("policy", "who", ""), ("episodes", "episodes", ""),
+           ("success", "success_rate", PERCENT), ("steps to success", "steps_to_success", ".1f"),
+           ("energy", "energy", ".1f"), ("cost", "cost", ".2f"), ("work (J)", "work", ".1f"))
 
 
 def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | None, video_episodes: int = 2) -> dict:
@@ -30,15 +33,13 @@ def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | No
         raise ValueError(f"{policy_file}: the demo runs state-observation policies; this one uses {cfg.obs!r}")
     env = make_env(cfg.task, obs_mode="state", control_mode=cfg.control_mode, split="test",
                    render_mode="rgb_array" if video else None)
-    frames = []
-    record = (lambda k, obs: frames.append(_video_frame(env, obs)) if k < video_episodes else None) if video else None
-    res = evaluate_policy(agent, env, ObsAdapter(env.observation_space), episodes, seed=seed, per_episode=True,
-                          on_step=record)
+    recorder = VideoRecorder(env, video_episodes) if video else None
+    res = evaluate_policy(agent, env, None, episodes, seed=seed, per_episode=True, on_step=recorder)
     env.close()
-    if video:
-        write_video(video, frames, fps=env.metadata["render_fps"])
+    if recorder is not None:
+        recorder.write(video)
     rows = res.pop("episodes")
-    return dict(res, task=cfg.task, who="CSAC policy", episodes=episodes, power=res["work"], rows=rows,
+    return dict(res, task=cfg.task, who="CSAC policy", episodes=episodes, rows=rows,
                 video=str(video) if video else None)
 
 
@@ -48,27 +49,18 @@ def run_demo(out: str | Path = "out/demo", episodes: int = 5, seed: int = 0, pol
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     results = []
-    for task in TASKS:
+    for task in TASK_NAMES:
         pol = policies / f"{task}.pt"
         if pol.exists():
             results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4"))
         orc = evaluate_oracle(task, episodes=episodes, split="test", seed=seed, progress=progress,
                               video=None if pol.exists() else out / f"{task}.mp4")
         results.append(dict(orc, who="scripted oracle"))
-    table = format_table(results)
+    table = format_table(results, COLUMNS)
     atomic_write_json(out / "demo_metrics.json", results)
     atomic_write_bytes(out / "demo_table.md", (table + "\n").encode())
     _figure(results, out / "demo_metrics.png")
     return dict(out=str(out), table=table, results=results, seconds=time.perf_counter() - t0)
-
-
-def format_table(results: list[dict]) -> str:
-    lines = ["| task | policy | episodes | success | steps to success | energy | cost | work (J) |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        lines.append(f"| {r['task']} | {r['who']} | {r['episodes']} | {100 * r['success_rate']:.0f} % | "
-                     f"{r['steps_to_success']:.1f} | {r['energy']:.1f} | {r['cost']:.2f} | {r['power']:.1f} |")
-    return "\n".join(lines)
 
 
 def _figure(results: list[dict], path: Path) -> None:
@@ -84,9 +76,9 @@ def _figure(results: list[dict], path: Path) -> None:
     for ax, (key, label) in zip(axes, (("success_rate", "success rate"), ("steps_to_success", "steps to success"),
                                        ("energy", "total energy per episode"))):
         for j, w in enumerate(who):
-            vals = [next((r[key] for r in results if r["task"] == t and r["who"] == w), np.nan) for t in TASKS]
-            ax.bar(np.arange(len(TASKS)) + 0.4 * j - 0.2, vals, width=0.4, label=w)
-        ax.set_xticks(range(len(TASKS)), TASKS)
+            vals = [next((r[key] for r in results if r["task"] == t and r["who"] == w), np.nan) for t in TASK_NAMES]
+            ax.bar(np.arange(len(TASK_NAMES)) + 0.4 * j - 0.2, vals, width=0.4, label=w)
+        ax.set_xticks(range(len(TASK_NAMES)), TASK_NAMES)
         ax.set_title(label)
     axes[0].legend(fontsize=8)
     fig.suptitle("Held-out objects: shipped policy vs scripted oracle")

@@ -16,11 +16,11 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 from ..common.io import atomic_write_json
-from ..rl.agent import METHODS, AgentConfig
-from ..rl.trainer import TrainConfig, train_config_from_dict
+from ..envs import TASK_NAMES
+from ..rl.config import METHODS, AgentConfig, TrainConfig, train_config_from_dict
 
-TASKS = ("open-door", "open-drawer", "turn-valve")
 INITS = ("demo", "scratch")
+"""How a trial starts: demonstration-seeded, or from scratch."""
 
 
 @dataclass(frozen=True)
@@ -29,7 +29,7 @@ class ExperimentConfig:
 
     name: str
     """Names the experiment (the runs folder defaults to runs/<name>)."""
-    tasks: tuple[str, ...] = TASKS
+    tasks: tuple[str, ...] = TASK_NAMES
     """Task short names."""
     methods: tuple[str, ...] = METHODS
     """'sac', 'sac-penalty', 'csac'."""
@@ -58,12 +58,12 @@ class ExperimentConfig:
     """Ray Tune resources per trial (GPUs); > 0 puts the networks on CUDA."""
 
     def __post_init__(self):
-        bad = [t for t in self.tasks if t not in TASKS]
+        bad = [t for t in self.tasks if t not in TASK_NAMES]
         bad += [m for m in self.methods if m not in METHODS]
         bad += [i for i in self.inits if i not in INITS]
         if bad:
             raise ValueError(f"experiment {self.name!r}: unknown task/method/init {bad}; known: "
-                             f"{TASKS}, {METHODS}, {INITS}")
+                             f"{TASK_NAMES}, {METHODS}, {INITS}")
         if not self.seeds or not self.tasks or not self.methods or not self.inits:
             raise ValueError(f"experiment {self.name!r}: empty grid")
         if self.eval_episodes <= 0 or self.demo_episodes <= 0 or self.cpus_per_trial <= 0:
@@ -124,7 +124,18 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
 
 
 def trial_dir(runs: Path, task: str, method: str, init: str, seed: int) -> Path:
+    """RUNS/<task>/<method>-<init>/seed<k>: the folder of one trial (``parse_trial_dir`` reads it back)."""
     return Path(runs) / task / f"{method}-{init}" / f"seed{seed}"
+
+
+def parse_trial_dir(path: Path) -> tuple[str, str, str, int] | None:
+    """(task, method, init, seed) of a folder made by ``trial_dir``; None for any other folder."""
+    path = Path(path)
+    method, _, init = path.parent.name.rpartition("-")
+    task, seed = path.parent.parent.name, path.name.removeprefix("seed")
+    if task not in TASK_NAMES or method not in METHODS or init not in INITS or not seed.isdigit():
+        return None
+    return task, method, init, int(seed)
 
 
 def demo_file(runs: Path, exp: ExperimentConfig, cfg: TrainConfig) -> Path:
@@ -134,7 +145,7 @@ def demo_file(runs: Path, exp: ExperimentConfig, cfg: TrainConfig) -> Path:
     path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}.npz"
     if not path.exists():
         from ..rl.demos import write_demos
-        from ..rl.trainer import make_env_for
+        from ..rl.env_factory import make_env_for
 
         write_demos(path, make_env_for(cfg, split), exp.demo_episodes, noise=exp.demo_noise, seed=0,
                     meta=dict(task=task, obs=obs, control_mode=control_mode, split=split))

@@ -4,12 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from tqdm import tqdm
 
 from ..envs import make_env
-from ..envs.oracle import ScriptedOracle, run_oracle_episode
-from ..common.io import write_video
+from ..envs.oracle import ScriptedOracle
+from ..rl.rollout import evaluate
+from .tables import PERCENT
+from .video import VideoRecorder
+
+COLUMNS = (("task", "task", ""), ("episodes", "episodes", ""), ("success", "success_rate", PERCENT),
+           ("steps to success", "steps_to_success", ".1f"), ("energy", "energy", ".2f"), ("cost", "cost", ".3f"),
+           ("work (J)", "work", ".1f"))
+"""The table `csac-arm oracle` prints, one row per task."""
 
 
 def evaluate_oracle(task: str, episodes: int = 20, split: str = "test", seed: int = 0,
@@ -17,43 +23,19 @@ def evaluate_oracle(task: str, episodes: int = 20, split: str = "test", seed: in
                     video_episodes: int = 2, progress: bool = True) -> dict:
     """Run ``episodes`` oracle episodes (seeds seed, seed+1, ...); return metrics and per-episode rows.
 
-    Metrics (paper Section 5): success rate, mean steps to success (successful episodes),
-    mean total energy per episode (sum over steps of the mean ||qdot||^2, no beta), plus
-    mean constraint cost (with beta) and mean mechanical work (J).
+    Metrics (paper Section 5, ``common.episodes.summarise``): success rate, mean steps to
+    success (successful episodes), mean total energy per episode (sum over steps of the mean
+    ||qdot||^2, no beta), plus mean constraint cost (with beta) and mean mechanical work (J).
     """
-    if episodes <= 0:
-        raise ValueError(f"episodes must be positive, got {episodes}")
-    env = make_env(task, split=split, control_mode=control_mode,
-                   render_mode="rgb_array" if video else None)
-    oracle = ScriptedOracle()
-    rows, frames = [], []
+    env = make_env(task, split=split, control_mode=control_mode, render_mode="rgb_array" if video else None)
+    recorder = VideoRecorder(env, video_episodes) if video else None
+    bar = lambda r: tqdm(r, desc=f"oracle {task}", disable=not progress, unit="ep")  # noqa: E731
     try:
-        for k in tqdm(range(episodes), desc=f"oracle {task}", disable=not progress, unit="ep"):
-            record = frames if (video and k < video_episodes) else None
-            rows.append(run_oracle_episode(env, seed=seed + k, oracle=oracle, frames=record))
+        res = evaluate(ScriptedOracle(), env, episodes, seed=seed, per_episode=True, on_step=recorder, progress=bar)
     finally:
         env.close()
-    if video:
-        write_video(video, frames, fps=env.metadata["render_fps"])
-    return dict(task=task, split=split, control_mode=control_mode, episodes=episodes, **summarise(rows),
+    if recorder is not None:
+        recorder.write(video)
+    rows = res.pop("episodes")
+    return dict(task=task, split=split, control_mode=control_mode, episodes=episodes, **res,
                 video=str(video) if video else None, rows=rows)
-
-
-def summarise(rows: list[dict]) -> dict:
-    ok = [r for r in rows if r["success"]]
-    return dict(success_rate=float(np.mean([r["success"] for r in rows])),
-                steps_to_success=float(np.mean([r["steps_to_success"] for r in ok])) if ok else float("nan"),
-                energy=float(np.mean([r["energy"] for r in rows])),
-                cost=float(np.mean([r["cost"] for r in rows])),
-                power=float(np.mean([r["power"] for r in rows])),
-                physics_errors=int(sum(r["physics_error"] is not None for r in rows)))
-
-
-def format_table(results: list[dict]) -> str:
-    """A Markdown table of oracle metrics, one row per task."""
-    lines = ["| task | episodes | success | steps to success | energy | cost | work (J) |",
-             "|---|---|---|---|---|---|---|"]
-    for r in results:
-        lines.append(f"| {r['task']} | {r['episodes']} | {100 * r['success_rate']:.0f} % | "
-                     f"{r['steps_to_success']:.1f} | {r['energy']:.2f} | {r['cost']:.3f} | {r['power']:.1f} |")
-    return "\n".join(lines)

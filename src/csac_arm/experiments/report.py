@@ -20,9 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from ..common.io import atomic_write_bytes
-from .grid import INITS, TASKS
+from ..envs import TASK_NAMES
+from ..rl.config import METHODS
+from .grid import INITS, parse_trial_dir
+from .tables import render
 
-METHOD_ORDER = ("sac", "sac-penalty", "csac")
 LABEL = {"sac": "SAC", "sac-penalty": "SAC + r_energy", "csac": "CSAC (ours)"}
 COLOR = {"sac": "tab:blue", "sac-penalty": "tab:orange", "csac": "tab:green"}
 
@@ -32,13 +34,13 @@ def load_runs(runs: str | Path) -> list[dict]:
     out = []
     for prog in sorted(Path(runs).glob("*/*/seed*/progress.csv")):
         trial = prog.parent
-        task, mi = trial.parent.parent.name, trial.parent.name
-        method, _, init = mi.rpartition("-")
-        if init not in INITS or method not in METHOD_ORDER:
+        parsed = parse_trial_dir(trial)
+        if parsed is None:
             continue
+        task, method, init, seed = parsed
         rows = list(csv.DictReader(prog.open()))
         ev = trial / "eval.json"
-        out.append(dict(task=task, method=method, init=init, seed=int(trial.name[4:]), rows=rows,
+        out.append(dict(task=task, method=method, init=init, seed=seed, rows=rows,
                         final=json.loads(ev.read_text()) if ev.exists() else None))
     if not out:
         raise ValueError(f"no trials under {runs} (expected RUNS/<task>/<method>-<init>/seed<k>/progress.csv)")
@@ -91,56 +93,44 @@ METRICS = (("energy", "Total energy per episode (Table 4)", True, False),
 
 
 def tables(rows: list[dict], oracle: dict[str, dict] | None = None) -> tuple[str, str]:
-    """(Markdown, LaTeX) of Tables 4-6 for every initialisation in ``rows``."""
+    """(Markdown, LaTeX) of Tables 4-6 for every initialisation in ``rows``: the cells are
+    made once and rendered both ways."""
     md, tex = [], []
     by = {(r["init"], r["task"], r["method"]): r for r in rows}
     for init in [i for i in INITS if any(r["init"] == i for r in rows)]:
-        tasks = [t for t in TASKS if any(r["init"] == init and r["task"] == t for r in rows)]
-        methods = [m for m in METHOD_ORDER if any(r["init"] == init and r["method"] == m for r in rows)]
+        tasks = [t for t in TASK_NAMES if any(r["init"] == init and r["task"] == t for r in rows)]
+        methods = [m for m in METHODS if any(r["init"] == init and r["method"] == m for r in rows)]
         for key, title, lower, pct in METRICS:
-            md += [f"### {title}: {init}-initialised", "",
-                   "| method | " + " | ".join(tasks) + " |", "|---" * (len(tasks) + 1) + "|"]
-            tex += [f"% {title}: {init}-initialised", "\\begin{tabular}{l" + "c" * len(tasks) + "}", "\\toprule",
-                    "Method & " + " & ".join(tasks) + " \\\\", "\\midrule"]
+            body = []
             for m in methods:
-                cells = [_pm(by[(init, t, m)][key], by[(init, t, m)][key + "_std"], pct) if (init, t, m) in by
-                         else "n/a" for t in tasks]
-                md.append(f"| {LABEL[m]} | " + " | ".join(cells) + " |")
-                tex.append(f"{LABEL[m]} & " + " & ".join(c.replace('±', '$\\pm$').replace('%', '\\%') for c in cells)
-                           + " \\\\")
+                body.append([LABEL[m]] + [_pm(by[(init, t, m)][key], by[(init, t, m)][key + "_std"], pct)
+                                          if (init, t, m) in by else "n/a" for t in tasks])
             if "csac" in methods:
                 for base in [m for m in methods if m != "csac"]:
-                    cells = [_improvement(by[(init, t, "csac")][key], by[(init, t, base)][key], lower)
-                             if (init, t, "csac") in by and (init, t, base) in by else "n/a" for t in tasks]
-                    md.append(f"| improvement vs {LABEL[base]} | " + " | ".join(cells) + " |")
-                    tex.append(f"Improvement vs {LABEL[base]} & " + " & ".join(c.replace('%', '\\%') for c in cells)
-                               + " \\\\")
+                    body.append([f"improvement vs {LABEL[base]}"]
+                                + [_improvement(by[(init, t, "csac")][key], by[(init, t, base)][key], lower)
+                                   if (init, t, "csac") in by and (init, t, base) in by else "n/a" for t in tasks])
             if oracle:
-                okey = {"energy": "energy", "steps_to_success": "steps_to_success", "success_rate": "success_rate"}[key]
-                cells = [(f"{100 * oracle[t][okey]:.1f} %" if pct else f"{oracle[t][okey]:.1f}") if t in oracle
-                         else "n/a" for t in tasks]
-                md.append("| scripted oracle (reference) | " + " | ".join(cells) + " |")
-                tex.append("Scripted oracle & " + " & ".join(c.replace('%', '\\%') for c in cells) + " \\\\")
-            md.append("")
-            tex += ["\\bottomrule", "\\end{tabular}", ""]
+                body.append(["scripted oracle (reference)"]
+                            + [(f"{100 * oracle[t][key]:.1f} %" if pct else f"{oracle[t][key]:.1f}") if t in oracle
+                               else "n/a" for t in tasks])
+            header = ["method"] + tasks
+            md += [f"### {title}: {init}-initialised", ""] + render(header, body, "md") + [""]
+            tex += [f"% {title}: {init}-initialised"] + render(header, body, "tex") + [""]
     return "\n".join(md), "\n".join(tex)
 
 
 def perception_table(metrics: dict, latency: dict | None = None) -> tuple[str, str]:
     """Table 7: per-class IoU/F1 and the micro (paper's reduction) and macro means."""
     classes = list(metrics["per_class"])
-    head = ["metric"] + classes + ["micro (all)", "macro mean"]
+    header = ["metric"] + classes + ["micro (all)", "macro mean"]
     iou = [metrics["per_class"][c]["iou"] for c in classes] + [metrics["micro_iou"], metrics["mean_iou"]]
     f1 = [metrics["per_class"][c]["f1"] for c in classes] + [metrics["micro_f1"], metrics["mean_f1"]]
-    md = ["### Perception (Table 7): held-out segmentation", "", "| " + " | ".join(head) + " |",
-          "|---" * len(head) + "|", "| IoU | " + " | ".join(f"{v:.3f}" for v in iou) + " |",
-          "| F1 | " + " | ".join(f"{v:.3f}" for v in f1) + " |", ""]
-    tex = ["\\begin{tabular}{l" + "c" * (len(head) - 1) + "}", "\\toprule", " & ".join(head) + " \\\\", "\\midrule",
-           "IoU & " + " & ".join(f"{v:.3f}" for v in iou) + " \\\\", "F1 & " + " & ".join(f"{v:.3f}" for v in f1)
-           + " \\\\", "\\bottomrule", "\\end{tabular}", ""]
+    body = [["IoU"] + [f"{v:.3f}" for v in iou], ["F1"] + [f"{v:.3f}" for v in f1]]
+    md = ["### Perception (Table 7): held-out segmentation", ""] + render(header, body, "md") + [""]
     if latency:
         md += [f"Perception latency per frame: {latency}", ""]
-    return "\n".join(md), "\n".join(tex)
+    return "\n".join(md), "\n".join(render(header, body, "tex") + [""])
 
 
 def _curve_rows(trials: list[dict]) -> list[dict]:
@@ -172,7 +162,7 @@ def _save(fig, path: Path) -> None:
 
 def _groups(trials, task, init):
     return [(m, [t for t in trials if t["task"] == task and t["init"] == init and t["method"] == m])
-            for m in METHOD_ORDER]
+            for m in METHODS]
 
 
 def figures(trials: list[dict], out: Path) -> list[Path]:
@@ -182,7 +172,7 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     written = []
-    tasks = [t for t in TASKS if any(x["task"] == t for x in trials)]
+    tasks = [t for t in TASK_NAMES if any(x["task"] == t for x in trials)]
     inits = [i for i in INITS if any(x["init"] == i for x in trials)]
 
     # Fig. 4: total energy per evaluation checkpoint (after the start), box per method

@@ -22,15 +22,14 @@ from tqdm import tqdm
 
 from ..common.io import atomic_write_bytes
 from ..common.seeding import seed_everything
-from ..envs import TASKS, make_env
+from ..envs import TASK_NAMES, make_env
 from ..envs.oracle import ScriptedOracle
-from . import WEIGHTS_DIR
 from .lifting import from_world
+from .loading import DEFAULT_ENCODER
 from .pointnet import PointNet
 from .sampling import SamplerConfig
 from .wrapper import PartPointCloudWrapper
 
-DEFAULT_ENCODER = WEIGHTS_DIR / "pointnet_encoder.pt"
 TARGET_NAMES = ("grasp_x", "grasp_y", "grasp_z", "anchor_x", "anchor_y", "anchor_z", "axis_x", "axis_y", "axis_z",
                 "progress")
 
@@ -70,10 +69,10 @@ def collect(split: str, episodes: int, cfg: PretrainConfig, sampler: SamplerConf
     """Frames (points, mask, targets) from noisy oracle rollouts on every task."""
     rng = np.random.default_rng(seed)
     points, masks, targets = [], [], []
-    for t, task in enumerate(TASKS):
+    for t, task in enumerate(TASK_NAMES):
         env = PartPointCloudWrapper(make_env(task, obs_mode="rgbd", split=split), sampler=sampler, seed=seed + t)
         oracle = ScriptedOracle()
-        for ep in tqdm(range(episodes), desc=f"collect {split} {task}", disable=not progress):
+        for _ in tqdm(range(episodes), desc=f"collect {split} {task}", disable=not progress):
             obs, _ = env.reset(seed=int(rng.integers(2**31)))
             oracle.reset(env)
             while True:
@@ -127,7 +126,7 @@ def pretrain_encoder(out: str | Path = DEFAULT_ENCODER, cfg: PretrainConfig = Pr
     n = tensors["points"].shape[0]
     scale = torch.tensor([1.0] * 9 + [0.5])  # progress spans ~1, positions ~0.5 m: weigh them alike
     gen = torch.Generator().manual_seed(cfg.seed)
-    for epoch in tqdm(range(cfg.epochs), desc="pretrain encoder", disable=not progress):
+    for _ in tqdm(range(cfg.epochs), desc="pretrain encoder", disable=not progress):
         order = torch.randperm(n, generator=gen)
         for s in range(0, n, cfg.batch_size):
             idx = order[s:s + cfg.batch_size]
@@ -150,20 +149,3 @@ def pretrain_encoder(out: str | Path = DEFAULT_ENCODER, cfg: PretrainConfig = Pr
     torch.save(dict(encoder=model.encoder.state_dict(), head=model.head.state_dict(), in_dim=dim, result=res), buf)
     atomic_write_bytes(out, buf.getvalue())
     return res
-
-
-def load_encoder(path: str | Path = DEFAULT_ENCODER) -> PointNet:
-    """The frozen pretrained PointNet (eval mode, no gradients)."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"encoder weights {path} not found: make them with `csac-arm perception pretrain`")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        net = PointNet(ckpt["in_dim"])
-        net.load_state_dict(ckpt["encoder"])
-    except Exception as err:
-        raise ValueError(f"encoder weights {path} are corrupt or from another architecture ({err}); "
-                         f"re-make them with `csac-arm perception pretrain`") from err
-    for p in net.parameters():
-        p.requires_grad_(False)
-    return net.eval()

@@ -77,7 +77,8 @@ class PartPointSampler:
         if lab.shape[0] != pts.shape[0]:
             raise ValueError(f"labels ({lab.shape[0]} values) do not match points ({pts.shape[0]})")
         if lab.size and (lab.min() < 0 or lab.max() >= len(PART_CLASSES)):
-            raise ValueError(f"label map holds unknown part classes {sorted(set(lab[(lab < 0) | (lab >= len(PART_CLASSES))].tolist()))}")
+            bad = sorted(set(lab[(lab < 0) | (lab >= len(PART_CLASSES))].tolist()))
+            raise ValueError(f"label map holds unknown part classes {bad}")
         unc = None if uncertainty is None else np.asarray(uncertainty, dtype=np.float64).reshape(-1)
         if self.cfg.method == "fcua" and (unc is None or unc.shape != lab.shape):
             raise ValueError("the 'fcua' sampler needs an uncertainty map of the labels' shape")

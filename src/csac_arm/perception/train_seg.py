@@ -25,11 +25,9 @@ from tqdm import tqdm
 from ..common.io import atomic_write_bytes, atomic_write_json
 from ..common.seeding import seed_everything
 from ..envs.objects import PART_CLASSES
-from . import WEIGHTS_DIR
 from .data import load_shards
+from .loading import load_segmenter
 from .segmenter import PartSegmenter, SegmenterConfig, frames_to_input
-
-DEFAULT_WEIGHTS = WEIGHTS_DIR / "segmenter.pt"
 
 
 @dataclass(frozen=True)
@@ -83,21 +81,6 @@ def save_checkpoint(path: Path, model, opt, epoch: int, seg_cfg: SegmenterConfig
                     extra=extra or {}), buf)
     atomic_write_bytes(path, buf.getvalue())
 
-
-def load_segmenter(path: str | Path = DEFAULT_WEIGHTS) -> PartSegmenter:
-    """The trained segmenter in eval mode; a clear error if the file is missing or corrupt."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"segmenter weights {path} not found: train them with "
-                                f"`csac-arm perception make-data` then `csac-arm perception train-seg`")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        model = PartSegmenter(SegmenterConfig(**ckpt["segmenter_config"]))
-        model.load_state_dict(ckpt["model"])
-    except Exception as err:
-        raise ValueError(f"segmenter weights {path} are corrupt or from another architecture ({err}); "
-                         f"re-train with `csac-arm perception train-seg`") from err
-    return model.eval()
 
 
 def train_segmenter(data_dir: str | Path, out: str | Path, seg_cfg: SegmenterConfig = SegmenterConfig(),
@@ -224,7 +207,7 @@ def _plot(out_dir: Path, cm: np.ndarray, rgb, true, pred) -> None:
                         [128, 128, 128]], dtype=np.float32)
     rows = []
     for img, t, p in zip(rgb, true, pred):
-        over = lambda lab: (0.45 * img + 0.55 * palette[lab]).astype(np.uint8)  # noqa: E731
+        over = lambda lab, img=img: (0.45 * img + 0.55 * palette[lab]).astype(np.uint8)  # noqa: E731
         rows.append(np.concatenate([img, over(t), over(p)], axis=1))
     fig, ax = plt.subplots(figsize=(9, 1.2 * len(rows)))
     ax.imshow(np.concatenate(rows, axis=0))

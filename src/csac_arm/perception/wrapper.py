@@ -39,7 +39,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         if seg_source not in SEG_SOURCES:
             raise ValueError(f"unknown seg_source {seg_source!r}; known: {SEG_SOURCES}")
         if seg_source == "learned" and segmenter is None:
-            from .train_seg import load_segmenter
+            from .loading import load_segmenter
 
             segmenter = UncertainSegmenter(load_segmenter(), seed=seed)
         self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder

@@ -9,7 +9,7 @@ An update reads top to bottom: critics (reward twins, Eq. 21, 23), cost critics 
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 
 import numpy as np
 import torch
@@ -17,79 +17,10 @@ import torch
 from ..perception.pointnet import PointNet
 from . import losses
 from .buffer import Batch
+from .config import METHODS, AgentConfig
 from .lagrange import Lagrange, PIDLagrange
 from .networks import Actor, EnsembleCritic
 from .schedule import BudgetSchedule
-
-METHODS = ("sac", "sac-penalty", "csac")
-COST_ESTIMATES = ("batch", "episodes", "critic")
-
-
-@dataclass(frozen=True)
-class AgentConfig:
-    """Hyperparameters (paper Table 3 where it gives them)."""
-
-    method: str = "csac"
-    """'sac', 'sac-penalty' (reward r - penalty_weight * c) or 'csac' (constrained)."""
-    gamma: float = 0.99
-    """Discount factor."""
-    tau: float = 0.005
-    """Polyak coefficient of the target critics (Eq. 27)."""
-    actor_lr: float = 4e-4
-    """Policy learning rate."""
-    critic_lr: float = 4e-4
-    """Value learning rate (reward and cost critics)."""
-    alpha_lr: float = 4e-4
-    """Temperature learning rate."""
-    init_alpha: float = 0.2
-    """Initial entropy temperature."""
-    target_entropy: float | None = None
-    """Target entropy of the temperature loss; None: -|A|."""
-    hidden: tuple[int, ...] = (256, 256)
-    """Hidden widths of actor and critics."""
-    layer_norm: bool = True
-    """Layer normalisation in actor and critics."""
-    penalty_weight: float = 1.0
-    """'sac-penalty': weight w of the cost subtracted from the reward."""
-    bc_weight: float = 0.0
-    """Weight of a behaviour-cloning term on the demonstration rows of each batch in the
-    actor loss (TD3+BC, Fujimoto & Gu 2021); the RL part is then divided by the batch's
-    mean |Q_r| so that the weight does not depend on the reward scale. 0: plain Eq. 25."""
-    multiplier: str = "dual"
-    """'dual' (Eq. 26) or 'pid' (PID Lagrangian)."""
-    lambda_init: float = 1.0
-    """lambda_0."""
-    lambda_lr: float = 1e-3
-    """eta of Eq. 26."""
-    pid_gains: tuple[float, float, float] = (0.05, 1e-3, 0.01)
-    """(Kp, Ki, Kd) of the PID Lagrangian."""
-    budget: tuple[tuple[float, float], ...] = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
-    """Piecewise-constant theta schedule: (start, theta) pairs, per-step cost units."""
-    budget_in_fractions: bool = False
-    """The schedule's starts are fractions of the run's length instead of env steps."""
-    cost_estimate: str = "batch"
-    """J_c_hat of Eq. 26, in per-step cost units like theta:
-    'batch'    mean per-step cost c of the minibatch (the paper's Algorithm 1);
-    'episodes' mean per-step cost of the recent training episodes (OmniSafe style);
-    'critic'   (1 - gamma) * mean Q_c(s, pi(s)): the discounted cost-to-go in per-step units."""
-    encoder: str = "none"
-    """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
-    reads its features detached); 'none' for flat observations (state, or the frozen
-    encoder's feature from the observation wrapper)."""
-    device: str = "cpu"
-    """'cpu' or 'cuda' (when available)."""
-
-    def __post_init__(self):
-        if self.method not in METHODS:
-            raise ValueError(f"unknown method {self.method!r}; known: {METHODS}")
-        if self.cost_estimate not in COST_ESTIMATES:
-            raise ValueError(f"unknown cost_estimate {self.cost_estimate!r}; known: {COST_ESTIMATES}")
-        if self.multiplier not in ("dual", "pid"):
-            raise ValueError(f"unknown multiplier {self.multiplier!r}; known: dual, pid")
-        if self.encoder not in ("none", "shared"):
-            raise ValueError(f"unknown encoder {self.encoder!r}; known: none, shared")
-        if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
-            raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
 
 
 class DivergenceError(FloatingPointError):
@@ -104,9 +35,9 @@ class Agent:
                  points_shape: tuple[int, int] | None = None, total_steps: int | None = None):
         if cfg.device.startswith("cuda") and not torch.cuda.is_available():
             raise ValueError("device 'cuda' was asked for but CUDA is not available")
-        if cfg.encoder == "shared" and points_shape is None:
-            raise ValueError("encoder 'shared' needs point-cloud observations")
+        cfg = cfg.for_points(points_shape is not None)  # resolves encoder 'auto'
         self.cfg, self.act_dim, self.device = cfg, act_dim, torch.device(cfg.device)
+        self.obs_dim, self.points_shape = obs_dim, points_shape
         self.encoder = PointNet(points_shape[1]).to(self.device) if cfg.encoder == "shared" else None
         feat = obs_dim + (self.encoder.feature_dim if self.encoder is not None else 0)
         self.n_reward = 2
@@ -229,6 +160,10 @@ class Agent:
             return b.cost.mean().item()
         if how == "episodes":
             return self.episode_cost
+        if how == "critic-mean":  # the deployed (deterministic) policy's cost, not the exploring one's
+            with torch.no_grad():
+                feat = self._features(b.obs, b.points, b.mask)
+                q_pi = self.critic(feat, self.actor(feat, deterministic=True)[0])
         return (1.0 - self.cfg.gamma) * q_pi[self.n_reward:].max(dim=0).values.mean().item()
 
     def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, what: str, parts: dict) -> None:

@@ -21,32 +21,24 @@ from tqdm import tqdm
 from ..common.io import atomic_write_bytes
 from ..envs.oracle import ScriptedOracle
 from .buffer import Batch, ObsAdapter, ReplayBuffer
+from .rollout import NoisyPolicy, run_episode
 
 
 def collect_demos(env, episodes: int, noise: float = 0.1, seed: int = 0, progress: bool = True) -> dict:
-    """Transitions of ``episodes`` noisy oracle episodes: arrays obs, act, reward, cost,
-    next_obs, done, plus the per-episode success flags."""
+    """Transitions of ``episodes`` noisy oracle episodes (seeds seed, seed + 1, ...): arrays
+    obs, act, reward, cost, next_obs, done, plus the per-episode success flags."""
     adapt = ObsAdapter(env.observation_space)
     if adapt.points_shape is not None:
         raise ValueError("demonstrations are stored as flat observations: use obs 'state' or a '-frozen' kind")
-    rng = np.random.default_rng(seed)
-    oracle = ScriptedOracle()
+    policy = NoisyPolicy(ScriptedOracle(), noise, np.random.default_rng(seed))
     rows = {k: [] for k in ("obs", "act", "reward", "cost", "next_obs", "done")}
-    successes = []
-    for ep in tqdm(range(episodes), desc="demos", unit="ep", disable=not progress):
-        obs, _ = env.reset(seed=seed + ep)
-        oracle.reset(env)
-        success = False
-        while True:
-            a = np.clip(oracle.act(obs) + noise * rng.normal(size=env.action_space.shape), -1, 1).astype(np.float32)
-            nxt, r, term, trunc, info = env.step(a)
-            for k, v in zip(rows, (adapt(obs)[0], a, r, info["cost"], adapt(nxt)[0], term)):
-                rows[k].append(v)
-            success = success or bool(info.get("success"))
-            obs = nxt
-            if term or trunc:
-                break
-        successes.append(success)
+
+    def record(obs, a, r, nxt, term, info):
+        for k, v in zip(rows, (adapt(obs)[0], a, r, info["cost"], adapt(nxt)[0], term)):
+            rows[k].append(v)
+
+    successes = [run_episode(env, policy, seed=seed + ep, on_step=record).success
+                 for ep in tqdm(range(episodes), desc="demos", unit="ep", disable=not progress)]
     out = {k: np.asarray(v, dtype=np.float32) for k, v in rows.items()}
     out["success"] = np.asarray(successes)
     return out

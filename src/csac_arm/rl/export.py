@@ -21,6 +21,9 @@ import torch
 from torch import nn
 
 from ..common.io import atomic_write_bytes, atomic_write_json
+from .buffer import ObsAdapter
+from .checkpoint import agent_dims, load_agent
+from .env_factory import make_env_for
 
 
 class DeployedPolicy(nn.Module):
@@ -48,10 +51,6 @@ class DeployedPolicy(nn.Module):
 
 def export_onnx(checkpoint: str | Path, onnx_path: str | Path) -> dict:
     """Write ``onnx_path`` and ``<onnx_path>.json`` (the spec); returns the spec."""
-    from ..experiments.evaluate import load_agent
-    from .buffer import ObsAdapter
-    from .trainer import make_env_for
-
     cfg, agent = load_agent(checkpoint)
     env = make_env_for(cfg, "test")
     space = env.observation_space
@@ -106,8 +105,6 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     """A small deployable file: the run's config, the actor (and encoder) weights, and where
     they came from (the run, its git commit, its final evaluation if any); no critics, no
     optimisers, no replay."""
-    from ..experiments.evaluate import load_agent
-
     checkpoint = Path(checkpoint)
     run = checkpoint if checkpoint.is_dir() else checkpoint.parent
     cfg, agent = load_agent(checkpoint)
@@ -115,7 +112,7 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     final = json.loads((run / "eval.json").read_text()) if (run / "eval.json").exists() else None
     if final:
         final = {k: v for k, v in final.items() if k != "episodes"}
-    state = dict(config=asdict(cfg),
+    state = dict(config=asdict(cfg), dims=agent_dims(agent),
                  agent=dict(actor=agent.actor.state_dict(),
                             encoder=agent.encoder.state_dict() if agent.encoder is not None else None),
                  provenance=dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, instance_rng, random_color
 from .handles import HANDLE_TYPES, add_handle
 

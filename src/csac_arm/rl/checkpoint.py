@@ -1,0 +1,103 @@
+"""A run's files on disk: the resolved config with its git commit (``config.json``), the
+trainer checkpoint (``checkpoint.pt``, written atomically), and loading an agent back from
+a checkpoint or a shipped policy file without building an env.
+
+A checkpoint (and a shipped policy) records the network dimensions under ``dims``:
+obs_dim (the flat vector), act_dim and points_shape (None for flat observations). Files
+from before that are read by the shapes of their weights.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+from ..common.io import atomic_write_bytes, atomic_write_json
+from .agent import Agent
+from .config import TrainConfig, train_config_from_dict
+
+
+def git_commit() -> str:
+    """The commit of the code that runs (for provenance); 'unknown' outside a git checkout."""
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def write_run_config(out: Path, cfg: TrainConfig) -> None:
+    """Write ``out/config.json`` (the resolved config and the git commit); a folder that
+    holds a run with another config is an error (use another folder)."""
+    path = Path(out) / "config.json"
+    if path.exists():
+        saved = json.loads(path.read_text())["config"]
+        if saved != json.loads(json.dumps(asdict(cfg))):
+            raise ValueError(f"{out} holds a run with another config; use another --out (saved: {saved})")
+    atomic_write_json(path, dict(config=asdict(cfg), git_commit=git_commit()))
+
+
+def save_checkpoint(path: Path, state: dict) -> None:
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_checkpoint(path: str | Path, device: str = "cpu") -> dict:
+    """The state saved at ``path`` (a file, or a run folder holding checkpoint.pt); a
+    missing or corrupt file is an error that names it."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "checkpoint.pt"
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} not found")
+    try:
+        state = torch.load(path, map_location=device, weights_only=False)
+        if not isinstance(state, dict) or "config" not in state or "agent" not in state:
+            raise ValueError("no 'config' and 'agent' entries")
+    except Exception as err:
+        raise ValueError(f"checkpoint {path} is corrupt or not a csac-arm checkpoint ({err}); "
+                         f"delete it to start over") from err
+    return state
+
+
+def agent_dims(agent: Agent) -> dict:
+    return dict(obs_dim=agent.obs_dim, act_dim=agent.act_dim,
+                points_shape=list(agent.points_shape) if agent.points_shape else None)
+
+
+def _dims_from_weights(agent_state: dict) -> dict:
+    """Dimensions of an agent from its actor (and encoder) weights (files without ``dims``)."""
+    actor = agent_state["actor"]
+    feat, act_dim = actor["body.0.weight"].shape[1], actor["mean.weight"].shape[0]
+    enc = agent_state.get("encoder")
+    if enc is None:
+        return dict(obs_dim=int(feat), act_dim=int(act_dim), points_shape=None)
+    in_dim, feature_dim = enc["shared.0.weight"].shape[1], enc["head.2.weight"].shape[0]
+    return dict(obs_dim=int(feat - feature_dim), act_dim=int(act_dim), points_shape=[-1, int(in_dim)])
+
+
+def load_agent(checkpoint: str | Path, device: str = "cpu") -> tuple[TrainConfig, Agent]:
+    """(TrainConfig, Agent) of a trainer checkpoint (or its run folder) or a shipped policy
+    file (actor and encoder only)."""
+    state = load_checkpoint(checkpoint, device)
+    try:
+        cfg = train_config_from_dict(state["config"])
+        dims = state.get("dims") or _dims_from_weights(state["agent"])
+        pts = tuple(dims["points_shape"]) if dims["points_shape"] else None
+        agent = Agent(dims["obs_dim"], dims["act_dim"], cfg.agent, pts, total_steps=cfg.steps)
+        agent_state = state["agent"]
+        if "critic" in agent_state:
+            agent.load_state_dict(agent_state)
+        else:  # a shipped policy: actor (and encoder) only
+            agent.actor.load_state_dict(agent_state["actor"])
+            if agent.encoder is not None:
+                agent.encoder.load_state_dict(agent_state["encoder"])
+    except (KeyError, RuntimeError, TypeError) as err:
+        raise ValueError(f"checkpoint {checkpoint} does not fit this version's networks ({err})") from err
+    return cfg, agent

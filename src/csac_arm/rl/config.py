@@ -1,0 +1,210 @@
+"""Typed configuration of a training run: the algorithm (``AgentConfig``) and the run
+(``TrainConfig``). Rules that follow from other fields are resolved here, once, so that
+the CLI, the experiment grid and the tests build the same run from the same fields:
+
+- point-cloud observations ('points', 'points-gt') train a PointNet end to end
+  (``encoder='shared'``); ``encoder='auto'`` picks it, an explicit 'none' is an error
+  (the agent would silently train on proprioception alone);
+- demonstration-seeded runs start acting and updating at once (``start_steps`` and
+  ``update_after`` default to 0 with ``demos``, else 2000 and 1000);
+- the theta schedule defaults to the paper's, at its env steps or, with
+  ``budget_in_fractions``, at the same fractions of the run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+METHODS = ("sac", "sac-penalty", "csac")
+"""The three algorithms: SAC, SAC with the energy penalty in the reward, constrained SAC."""
+COST_ESTIMATES = ("batch", "episodes", "critic", "critic-mean")
+OBS_KINDS = ("state", "points-gt", "points", "points-gt-frozen", "points-frozen")
+"""Observations of a run: privileged state, or part point clouds (ground-truth or learned
+masks), raw or as the frozen pretrained PointNet's feature."""
+POINT_OBS = ("points-gt", "points")
+"""Observation kinds whose replay holds the point cloud itself (an encoder is trained)."""
+
+PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
+"""The paper's theta schedule (Section 5.4): (env step, per-step budget) pairs."""
+PAPER_BUDGET_FRACTIONS = ((0, 0.060), (0.25, 0.055), (0.5, 0.050), (0.83, 0.045))
+"""The same steps as fractions of the paper's ~1.2e6-step run (two decimals)."""
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Hyperparameters (paper Table 3 where it gives them)."""
+
+    method: str = "csac"
+    """'sac', 'sac-penalty' (reward r - penalty_weight * c) or 'csac' (constrained)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak coefficient of the target critics (Eq. 27)."""
+    actor_lr: float = 4e-4
+    """Policy learning rate."""
+    critic_lr: float = 4e-4
+    """Value learning rate (reward and cost critics)."""
+    alpha_lr: float = 4e-4
+    """Temperature learning rate."""
+    init_alpha: float = 0.2
+    """Initial entropy temperature."""
+    target_entropy: float | None = None
+    """Target entropy of the temperature loss; None: -|A|."""
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden widths of actor and critics."""
+    layer_norm: bool = True
+    """Layer normalisation in actor and critics."""
+    penalty_weight: float = 1.0
+    """'sac-penalty': weight w of the cost subtracted from the reward."""
+    bc_weight: float = 0.0
+    """Weight of a behaviour-cloning term on the demonstration rows of each batch in the
+    actor loss (TD3+BC, Fujimoto & Gu 2021); the RL part is then divided by the batch's
+    mean |Q_r| so that the weight does not depend on the reward scale. 0: plain Eq. 25."""
+    multiplier: str = "dual"
+    """'dual' (Eq. 26) or 'pid' (PID Lagrangian)."""
+    lambda_init: float = 1.0
+    """lambda_0."""
+    lambda_lr: float = 1e-3
+    """eta of Eq. 26."""
+    pid_gains: tuple[float, float, float] = (0.05, 1e-3, 0.01)
+    """(Kp, Ki, Kd) of the PID Lagrangian."""
+    budget: tuple[tuple[float, float], ...] | None = None
+    """Piecewise-constant theta schedule: (start, theta) pairs, per-step cost units; None:
+    the paper's (``PAPER_BUDGET``, or ``PAPER_BUDGET_FRACTIONS`` with budget_in_fractions)."""
+    budget_in_fractions: bool = False
+    """The schedule's starts are fractions of the run's length instead of env steps."""
+    cost_estimate: str = "batch"
+    """J_c_hat of Eq. 26, in per-step cost units like theta:
+    'batch'       mean per-step cost c of the minibatch (the paper's Algorithm 1);
+    'episodes'    mean per-step cost of the recent training episodes (OmniSafe style);
+    'critic'      (1 - gamma) * mean Q_c(s, a ~ pi(s)): the discounted cost-to-go of the
+                  sampled (training) policy in per-step units;
+    'critic-mean' the same at the policy's mean action: the deterministic policy that is
+                  evaluated and deployed, without the exploration noise's cost."""
+    encoder: str = "auto"
+    """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
+    reads its features detached); 'none' for flat observations (state, or the frozen
+    encoder's feature from the observation wrapper); 'auto' picks by the observation."""
+    device: str = "cpu"
+    """'cpu' or 'cuda' (when available)."""
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; known: {METHODS}")
+        if self.cost_estimate not in COST_ESTIMATES:
+            raise ValueError(f"unknown cost_estimate {self.cost_estimate!r}; known: {COST_ESTIMATES}")
+        if self.multiplier not in ("dual", "pid"):
+            raise ValueError(f"unknown multiplier {self.multiplier!r}; known: dual, pid")
+        if self.encoder not in ("auto", "none", "shared"):
+            raise ValueError(f"unknown encoder {self.encoder!r}; known: auto, none, shared")
+        if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
+            raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
+        if self.budget is None:  # derived: the paper's schedule in the run's units
+            object.__setattr__(self, "budget", PAPER_BUDGET_FRACTIONS if self.budget_in_fractions else PAPER_BUDGET)
+
+    def for_points(self, has_points: bool) -> "AgentConfig":
+        """This config with encoder 'auto' resolved for observations with (or without) a
+        point cloud; an encoder that cannot fit them is an error."""
+        if self.encoder == "auto":
+            return replace(self, encoder="shared" if has_points else "none")
+        if has_points and self.encoder == "none":
+            raise ValueError("point-cloud observations need encoder 'shared' (or 'auto'): with 'none' the agent "
+                             "would ignore the points and train on proprioception alone")
+        if not has_points and self.encoder == "shared":
+            raise ValueError("encoder 'shared' needs point-cloud observations (obs 'points' or 'points-gt')")
+        return self
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    task: str = "open-door"
+    """Task short name ('open-door', 'open-drawer', 'turn-valve') or a Gymnasium id."""
+    obs: str = "state"
+    """'state' (privileged), 'points-gt' (part points from ground-truth masks), 'points'
+    (learned segmenter with uncertainty); '-frozen' variants feed the pretrained PointNet
+    feature instead of the points (the replay stores 128 numbers, not the cloud)."""
+    control_mode: str = "joint_delta"
+    """'joint_delta' (the paper's) or 'ee_delta'."""
+    steps: int = 100_000
+    """Environment steps."""
+    seed: int = 0
+    """Seed of everything in the run."""
+    start_steps: int | None = None
+    """Uniform random actions before the policy acts; None: 0 with demos, else 2000."""
+    update_after: int | None = None
+    """Environment steps before the first update; None: 0 with demos, else 1000."""
+    updates_per_step: int = 1
+    """Gradient updates per environment step (update-to-data ratio)."""
+    num_envs: int = 1
+    """Environments collected from at once (one batched policy pass per step of all of them;
+    updates stay updates_per_step per env step). With more than 1, a resumed run restarts the
+    episodes that were in progress at the checkpoint (1: exact resume)."""
+    batch_size: int = 256
+    """Minibatch size."""
+    buffer_size: int = 100_000
+    """Replay capacity (transitions)."""
+    eval_every: int = 10_000
+    """Evaluate on held-out objects every this many steps (at the next episode end); 0: never."""
+    eval_episodes: int = 10
+    """Episodes per evaluation."""
+    train_split: str = "train"
+    """Object split of the training env: 'train' (the 4 fixed training instances per task) or
+    'sample' (a fresh procedural instance every episode, never a held-out id)."""
+    eval_split: str = "test"
+    """Object split of the evaluation env."""
+    checkpoint_every: int = 5_000
+    """Checkpoint at the first episode end after every this many steps."""
+    save_buffer: bool = True
+    """Keep the replay buffer in the checkpoint (exact resume; larger file)."""
+    demos: str | None = None
+    """Demonstration file (`csac-arm demos`): minibatches are drawn demo_fraction from it."""
+    demo_fraction: float = 0.5
+    """Share of each minibatch drawn from the demonstrations (symmetric sampling: 0.5)."""
+    bc_steps: int = 0
+    """Behaviour-cloning warm start of the actor on the demonstrations (gradient steps,
+    maximum likelihood: the policy's spread is fitted as well as its mean)."""
+    bc_lr: float = 4e-4
+    """Learning rate of the BC warm start (its own: a run may give the RL actor a smaller one)."""
+    critic_warmup: int = 0
+    """After the BC warm start, critic-only updates on demonstration batches (the actor,
+    temperature and multiplier held), so that the first actor updates follow a critic
+    that already values the cloned policy instead of a random one."""
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    """The algorithm."""
+
+    def __post_init__(self):
+        if self.train_split not in ("train", "sample"):
+            raise ValueError(f"train_split must be 'train' or 'sample' (never the held-out 'test'), got {self.train_split!r}")
+        if self.obs not in OBS_KINDS:
+            raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
+        if self.num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
+            raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
+        if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
+            raise ValueError(f"need 0 <= demo_fraction < 1, bc_steps >= 0 and critic_warmup >= 0, got "
+                             f"{self.demo_fraction}, {self.bc_steps}, {self.critic_warmup}")
+        if (self.bc_steps or self.critic_warmup) and not self.demos:
+            raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
+        # Derived fields (frozen dataclass: set once, here).
+        derive = {"start_steps": 0 if self.demos else 2_000, "update_after": 0 if self.demos else 1_000}
+        for name, value in derive.items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        if self.start_steps < 0 or self.update_after < 0:
+            raise ValueError(f"need start_steps >= 0 and update_after >= 0, got {self.start_steps}, {self.update_after}")
+        object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
+
+
+def train_config_from_dict(d: dict) -> TrainConfig:
+    """The TrainConfig of its ``asdict`` form (a saved run, a grid trial): lists back to tuples."""
+    d = dict(d)
+    agent = dict(d.pop("agent", {}))
+    for k in ("hidden", "pid_gains"):
+        if k in agent:
+            agent[k] = tuple(agent[k])
+    if agent.get("budget") is not None:
+        agent["budget"] = tuple(tuple(p) for p in agent["budget"])
+    return TrainConfig(agent=AgentConfig(**agent), **d)

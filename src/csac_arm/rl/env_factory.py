@@ -1,0 +1,31 @@
+"""The env a run trains (or evaluates) on, observation pipeline included."""
+
+from __future__ import annotations
+
+from .config import TrainConfig
+
+
+def make_env_for(cfg: TrainConfig, split: str = "train"):
+    """The task env of ``cfg`` on ``split`` ('train', 'sample' or 'test'), wrapped in the
+    part point-cloud pipeline for point observations; a Gymnasium id other than the task
+    envs' (e.g. 'Pendulum-v1', for tests) is made as it is."""
+    import gymnasium as gym
+
+    from ..envs import make_env
+
+    frozen = cfg.obs.endswith("-frozen")
+    kind = cfg.obs.removesuffix("-frozen")
+    obs_mode = "state" if kind == "state" else "rgbd"
+    if cfg.task.startswith("csac_arm/"):
+        env = gym.make(cfg.task, obs_mode=obs_mode, control_mode=cfg.control_mode, split=split).unwrapped
+    elif "/" in cfg.task or cfg.task.endswith("-v1"):
+        return gym.make(cfg.task)
+    else:
+        env = make_env(cfg.task, obs_mode=obs_mode, control_mode=cfg.control_mode, split=split)
+    if kind == "state":
+        return env
+    from ..perception.loading import load_encoder
+    from ..perception.wrapper import PartPointCloudWrapper
+
+    return PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned",
+                                 encoder=load_encoder() if frozen else None, seed=cfg.seed)

@@ -1,0 +1,57 @@
+"""Rules that follow from other config fields are resolved by the configs themselves, the
+same way for the CLI, the grid and direct use."""
+
+import json
+
+import pytest
+import torch
+
+from csac_arm.experiments.grid import experiment_from_dict, run_trial, trial_dir
+from csac_arm.rl.config import PAPER_BUDGET, PAPER_BUDGET_FRACTIONS, AgentConfig, TrainConfig
+
+
+def test_point_observations_get_a_trained_encoder_and_flat_ones_none():
+    assert TrainConfig(obs="points-gt").agent.encoder == "shared"
+    assert TrainConfig(obs="points").agent.encoder == "shared"
+    for obs in ("state", "points-gt-frozen", "points-frozen"):
+        assert TrainConfig(obs=obs).agent.encoder == "none"
+    with pytest.raises(ValueError, match="ignore the points"):
+        TrainConfig(obs="points-gt", agent=AgentConfig(encoder="none"))
+    with pytest.raises(ValueError, match="needs point-cloud observations"):
+        TrainConfig(obs="state", agent=AgentConfig(encoder="shared"))
+
+
+def test_demos_start_at_once_and_the_budget_defaults_to_the_papers():
+    assert (TrainConfig().start_steps, TrainConfig().update_after) == (2000, 1000)
+    assert (TrainConfig(demos="d.npz").start_steps, TrainConfig(demos="d.npz").update_after) == (0, 0)
+    assert TrainConfig(demos="d.npz", start_steps=5).start_steps == 5  # an explicit value wins
+    assert AgentConfig().budget == PAPER_BUDGET
+    assert AgentConfig(budget_in_fractions=True).budget == PAPER_BUDGET_FRACTIONS
+
+
+def test_grid_trial_configs_follow_the_same_rules():
+    exp = experiment_from_dict(dict(name="x", tasks=["open-drawer"], methods=["csac"], inits=["demo", "scratch"],
+                                    seeds=[0], train=dict(obs="points-gt", steps=10)))
+    demo = exp.train_config("open-drawer", "csac", "demo", 0, demos="d.npz")
+    scratch = exp.train_config("open-drawer", "csac", "scratch", 0, demos=None)
+    assert demo.agent.encoder == scratch.agent.encoder == "shared"
+    assert (demo.start_steps, scratch.start_steps, scratch.update_after) == (0, 2000, 1000)
+
+
+def test_grid_trial_with_point_clouds_trains_a_pointnet(tmp_path):
+    """The silent bug this guards: a grid trial with obs 'points-gt' once built an agent
+    without an encoder, which trained on proprioception alone."""
+    exp = experiment_from_dict(dict(
+        name="pts", tasks=["open-drawer"], methods=["csac"], inits=["scratch"], seeds=[0], eval_episodes=1,
+        train=dict(obs="points-gt", steps=48, batch_size=16, eval_every=0, checkpoint_every=1000, buffer_size=100),
+        scratch=dict(start_steps=16, update_after=16), agent=dict(hidden=[16, 16])))
+    run_trial(exp, tmp_path, "open-drawer", "csac", "scratch", 0)
+    out = trial_dir(tmp_path, "open-drawer", "csac", "scratch", 0)
+    state = torch.load(out / "checkpoint.pt", weights_only=False)
+    enc, target = state["agent"]["encoder"], state["agent"]["encoder_target"]
+    assert enc is not None
+    # The target starts as a copy and follows the online encoder by Polyak averaging: it
+    # differs only if the critic loss moved the encoder's weights.
+    moved = [k for k in enc if not torch.equal(enc[k], target[k])]
+    assert moved and any(k.startswith("shared.") for k in moved), moved
+    assert json.loads((out / "config.json").read_text())["config"]["agent"]["encoder"] == "shared"
