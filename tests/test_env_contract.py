@@ -51,7 +51,7 @@ def test_reward_terms_and_cost_channels(env_id):
     for _ in range(5):
         _, reward, _, _, info = env.step(rng.uniform(-1, 1, 8))
         terms, w = info["reward_terms"], env.unwrapped.cfg.reward
-        assert set(terms) == {"reach", "align", "goal", "vis", "grasp"}
+        assert set(terms) == {"reach", "align", "goal", "vis", "grasp", "success"}
         expected = sum(getattr(w, k) * v for k, v in terms.items())
         assert reward == pytest.approx(expected)
         assert info["cost"] >= 0 and info["energy"] >= 0 and info["work"] >= 0

@@ -25,6 +25,20 @@ class RewardScales:
     """alpha_vis: weight of r_vis (target part inside the hand camera's view)."""
     grasp: float = 1.0
     """alpha_grasp: weight of r_grasp (finger pads in contact with the handle); 0 for TurnValve."""
+    success: float | None = None
+    """Weight of r_success (the success step and every step left in the episode, paid at this
+    rate: success is absorbing). None: the largest reward one step can pay, the sum of the
+    five weights above, so that no behaviour short of success (or past it) out-earns
+    succeeding and every step sooner earns more."""
+
+    def __post_init__(self) -> None:
+        if self.success is None:  # derived: the best per-step reward of Eq. 34
+            object.__setattr__(self, "success", self.reach + self.align + self.goal + self.vis + self.grasp)
+
+    @property
+    def shaping(self) -> dict[str, float]:
+        """The five Eq. 34 weights by term name."""
+        return dict(reach=self.reach, align=self.align, goal=self.goal, vis=self.vis, grasp=self.grasp)
 
 
 @dataclass(frozen=True)

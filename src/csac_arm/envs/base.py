@@ -9,11 +9,18 @@ terms (weights in ``TaskConfig.reward``) and the energy cost is its own channel 
 Reward terms (paper Eq. 34), each computed after the control step:
   r_reach = 1 - tanh(k * ||p_tcp - p_target||), p_target the grasp site of the target
             part (the handle, or the valve's rim/lever), k = ``reach_sharpness``.
-  r_align = clip(delta_progress / align_full_rate, -1, 1): the part moving in its
-            opening (or turning) direction during this step.
+  r_align = clip(delta clip(progress, 0, 1) / align_full_rate, -1, 1): the part moving
+            towards its target during this step; motion past the target pays nothing.
   r_goal  = clip(progress, 0, 1), progress = (q - q_ref) / (q_target - q_ref).
   r_vis   = 1 if p_target projects inside the hand camera's image (in front of it), else 0.
   r_grasp = 0.5 * (number of finger pads touching the target part), in [0, 1].
+and the success term that makes the reward agree with the success rule:
+  r_success = on the step that succeeds (and ends the episode), 1 + the number of steps
+            left before truncation; weight ``RewardScales.success`` (default: the sum of the
+            five weights, the most a step can pay). Success is absorbing: the finished
+            state is worth the best reward for the rest of the episode, so hovering short of
+            the target, or moving on past it, earns less than succeeding, and succeeding
+            sooner earns more (tests/test_reward.py pins the order with scripted policies).
 Energy cost (paper Eq. 35): c_t = beta * mean over the substeps of ||qdot||^2 (7 arm joints).
 """
 
@@ -33,6 +40,9 @@ from .camera import PartCamera, cheap_gl
 from .objects import PART_CLASSES, ArticulatedObject, draw_instance, make_object
 from .scene import Scene, compile_scene
 
+REWARD_VERSION = 2
+"""The form of the reward (1: Eq. 34 as first built; 2: r_align on clipped progress and the
+absorbing success term). Demonstrations record it; a run refuses ones made with another."""
 OBS_MODES = ("proprio", "state", "rgbd")
 CONTROL_MODES = ("joint_delta", "ee_delta")
 DEPTH_FAR = 10.0  # depth beyond this (background) is clipped (m)
@@ -217,13 +227,13 @@ class ArmTaskEnv(gym.Env):
             return self._last_obs, 0.0, False, True, info
         energy = sq_speed / cfg.substeps  # mean ||qdot||^2 over the substeps (Eq. 35 without beta)
         progress = self._compute_progress()
-        terms = self._reward_terms(progress - self._progress, progress)
+        terms = self._reward_terms(self._progress, progress)
         self._progress = progress
-        w = cfg.reward
-        reward = (w.reach * terms["reach"] + w.align * terms["align"] + w.goal * terms["goal"]
-                  + w.vis * terms["vis"] + w.grasp * terms["grasp"])
         ev = self.evaluate()
         terminated = bool(ev["success"] and cfg.terminate_on_success)
+        terms["success"] = float(1 + cfg.max_steps - self._steps) if terminated else 0.0
+        w = cfg.reward
+        reward = sum(w.shaping[k] * terms[k] for k in w.shaping) + w.success * terms["success"]
         self._needs_reset = terminated or truncated
         self._last_obs = self._observe()
         info = dict(cost=cfg.energy_beta * energy, energy=energy, work=work, reward_terms=terms,
@@ -274,12 +284,14 @@ class ArmTaskEnv(gym.Env):
         static = lin < cfg.static_lin_vel and ang < cfg.static_ang_vel
         return dict(success=bool(opened and static), opened=bool(opened), static=bool(static), progress=progress)
 
-    def _reward_terms(self, d_progress: float, progress: float) -> dict[str, float]:
+    def _reward_terms(self, prev_progress: float, progress: float) -> dict[str, float]:
+        """The five Eq. 34 terms of a step that took progress from ``prev_progress``."""
         sc, d, cfg = self.scene, self.data, self.cfg
         p = self.target_point()
         dist = float(np.linalg.norm(d.site_xpos[sc.tcp_site] - p))
+        gained = float(np.clip(progress, 0.0, 1.0) - np.clip(prev_progress, 0.0, 1.0))  # nothing past the target
         return dict(reach=1.0 - float(np.tanh(cfg.reach_sharpness * dist)),
-                    align=float(np.clip(d_progress / cfg.align_full_rate, -1.0, 1.0)),
+                    align=float(np.clip(gained / cfg.align_full_rate, -1.0, 1.0)),
                     goal=float(np.clip(progress, 0.0, 1.0)),
                     vis=float(self._in_view(p)),
                     grasp=0.5 * self.pads_touching())

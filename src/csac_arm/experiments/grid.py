@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..common.io import atomic_write_json
 from ..envs import TASK_NAMES
+from ..envs.base import REWARD_VERSION
 from ..rl.config import METHODS, AgentConfig, TrainConfig, train_config_from_dict
 
 INITS = ("demo", "scratch")
@@ -142,7 +143,8 @@ def demo_file(runs: Path, exp: ExperimentConfig, cfg: TrainConfig) -> Path:
     """The task's demonstration file (on the run's training split), made deterministically
     (seed 0) when missing."""
     task, obs, control_mode, split = cfg.task, cfg.obs, cfg.control_mode, cfg.train_split
-    path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}.npz"
+    # The reward's version is in the name: demonstrations of an older reward are made anew.
+    path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}-r{REWARD_VERSION}.npz"
     if not path.exists():
         from ..rl.demos import write_demos
         from ..rl.env_factory import make_env_for

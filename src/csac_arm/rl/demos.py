@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import json
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ import torch
 from tqdm import tqdm
 
 from ..common.io import atomic_write_bytes
+from ..envs.base import REWARD_VERSION
 from ..envs.oracle import ScriptedOracle
 from .buffer import Batch, ObsAdapter, ReplayBuffer
 from .rollout import NoisyPolicy, run_episode
@@ -56,9 +58,27 @@ def write_demos(path: str | Path, env, episodes: int, noise: float, seed: int, m
     meta records ``meta`` plus episodes, noise, seed, obs_dim and the env's energy_beta
     (a run refuses demonstrations made at another energy scale)."""
     demos = collect_demos(env, episodes, noise=noise, seed=seed, progress=progress)
+    cfg = env.unwrapped.cfg
     save_demos(path, demos, dict(meta, episodes=episodes, noise=noise, seed=seed, obs_dim=int(demos["obs"].shape[1]),
-                                 energy_beta=float(env.unwrapped.cfg.energy_beta)))
+                                 energy_beta=float(cfg.energy_beta), reward_version=REWARD_VERSION,
+                                 reward=asdict(cfg.reward)))
     return demos
+
+
+def check_demos_fit(meta: dict, env, path) -> None:
+    """Demonstrations carry rewards and costs: they must have been made with the run's
+    reward (form and weights) and energy scale, else the critics learn two tasks at once."""
+    cfg = getattr(env.unwrapped, "cfg", None)
+    if cfg is None:  # not a task env (tests on Gymnasium envs)
+        return
+    remake = "re-make them with `csac-arm demos`"
+    if meta.get("energy_beta", cfg.energy_beta) != cfg.energy_beta:
+        raise ValueError(f"demonstrations {path} carry costs at energy_beta {meta['energy_beta']}, "
+                         f"the run's env uses {cfg.energy_beta}: {remake}")
+    if meta.get("reward_version", 1) != REWARD_VERSION or meta.get("reward", asdict(cfg.reward)) != asdict(cfg.reward):
+        raise ValueError(f"demonstrations {path} carry rewards of another reward (version "
+                         f"{meta.get('reward_version', 1)}, weights {meta.get('reward')}); the run's env uses version "
+                         f"{REWARD_VERSION}, weights {asdict(cfg.reward)}: {remake}")
 
 
 def load_demos(path: str | Path, obs_dim: int, act_dim: int) -> tuple[ReplayBuffer, dict]:

@@ -30,7 +30,7 @@ from .bc import behaviour_cloning
 from .buffer import ObsAdapter, ReplayBuffer
 from .checkpoint import agent_dims, load_checkpoint, save_checkpoint, write_run_config
 from .config import TrainConfig
-from .demos import load_demos, mixed_batch
+from .demos import check_demos_fit, load_demos, mixed_batch
 from .env_factory import make_env_for
 from .rollout import evaluate_policy, to_env_action
 from .run_log import RunLog
@@ -52,10 +52,7 @@ class Trainer:
         self.demos = None
         if cfg.demos:
             self.demos, meta = load_demos(cfg.demos, self.adapt.dim, act_dim)
-            beta = getattr(self.env.unwrapped, "cfg", None) and self.env.unwrapped.cfg.energy_beta
-            if beta is not None and meta.get("energy_beta", beta) != beta:
-                raise ValueError(f"demonstrations {cfg.demos} carry costs at energy_beta {meta['energy_beta']}, "
-                                 f"the run's env uses {beta}: re-make them with `csac-arm demos`")
+            check_demos_fit(meta, self.env, cfg.demos)
         self.rng = np.random.default_rng(cfg.seed)
         self.step, self.episode = 0, 0
         self.log = RunLog(self.out)
