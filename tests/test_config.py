@@ -8,7 +8,8 @@ from csac_arm.envs import OpenDoorEnv, TurnValveEnv
 
 def test_defaults_are_the_papers():
     cfg = TaskConfig()
-    assert dataclasses.astuple(cfg.reward) == (2.0, 20.0, 10.0, 1.0, 1.0)
+    assert tuple(cfg.reward.shaping.values()) == (2.0, 20.0, 10.0, 1.0, 1.0)  # Eq. 34's five weights
+    assert cfg.reward.success == 34.0  # derived: the most one step can pay
     assert cfg.max_steps == 100 and cfg.control_dt == pytest.approx(0.05)
     assert TurnValveEnv().cfg.reward.grasp == 0.0 and OpenDoorEnv().cfg.reward.grasp == 1.0
 

@@ -82,3 +82,92 @@ def test_custom_object_missing_field(tmp_path):
     path.write_text(json.dumps(desc))
     with pytest.raises(ValueError, match="missing field"):
         load_custom_object(path)
+
+
+@pytest.mark.parametrize("override, message", [
+    (dict(target=0.0), "target must be non-zero"),
+    (dict(target=2.5), r"cannot be reached inside the joint's range \[0.0, 1.8\]"),
+    (dict(init_range=[-0.5, 0.0]), "init_range .* outside the joint's range"),
+    (dict(init_range=[0.3, 0.1]), "low <= high"),
+    (dict(target_part="knob"), "unknown target_part"),
+])
+def test_descriptions_that_cannot_succeed_are_refused(tmp_path, override, message):
+    with pytest.raises(ValueError, match=message):
+        load_custom_object(write_object(tmp_path, **override))
+
+
+def test_negative_opening_joint_gets_a_hint(tmp_path):
+    (tmp_path / "neg.xml").write_text(MJCF.replace('range="0 1.8"', 'range="-1.8 0"'))
+    with pytest.raises(ValueError, match="opens towards negative q: use a negative target"):
+        load_custom_object(write_object(tmp_path, mjcf="neg.xml"))
+    assert load_custom_object(write_object(tmp_path, mjcf="neg.xml", target=-0.9)).target == -0.9
+
+
+def test_grasp_site_pointing_out_of_the_part_is_refused(tmp_path):
+    (tmp_path / "out.xml").write_text(MJCF.replace('quat="0.5 0.5 0.5 0.5"', 'quat="-0.5 0.5 0.5 -0.5"'))
+    with pytest.raises(ValueError, match="z axis pointing out of the part"):
+        load_custom_object(write_object(tmp_path, mjcf="out.xml"))
+
+
+def test_third_party_conventions_load_as_they_are(tmp_path):
+    src = (MJCF.replace('<geom name="post_a"', '<geom').replace('<geom name="post_b"', '<geom')
+           .replace('<body name="base">', '<body name="base" pos="0.05 0 0.02">')
+           .replace('</body>\n      </body>', '<geom type="box" size="0.05 0.05 0.05" pos="-0.2 -0.34 0.3" contype="0" '
+                    'conaffinity="0" group="2"/>\n        </body>\n      </body>', 1))
+    (tmp_path / "third.xml").write_text(src)
+    obj = load_custom_object(write_object(tmp_path, mjcf="third.xml"))
+    assert {"grip_geom0", "grip_geom1", "bar"} <= set(obj.parts)  # unnamed geoms named by body
+    env = OpenDoorEnv(objects=[obj])
+    env.reset(seed=0)
+    m = env.scene.model
+    visual = [g for g in range(m.ngeom) if m.geom_group[g] == 2 and m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0]
+    assert len(visual) == 1, "the source's visual-only geom must stay non-colliding"
+    # the root's own offset is kept: the object sits 2 cm above the table placement
+    assert env.data.xpos[env.scene.root_body][2] == pytest.approx(0.02, abs=1e-6)
+
+
+def test_two_objects_of_one_file_get_their_own_scenes(tmp_path):
+    two = MJCF.replace('<body name="grip">', '<body name="grip">').replace(
+        '</body>\n    </body>\n  </worldbody>',
+        '</body>\n      <body name="flap2" pos="-0.01 -0.2 0"><joint name="flap2_hinge" type="hinge" axis="0 0 1" '
+        'range="0 1.8"/><geom name="panel2" type="box" size="0.01 0.2 0.19" pos="0 0.2 0.2" mass="1"/></body>\n'
+        '    </body>\n  </worldbody>')
+    (tmp_path / "two.xml").write_text(two)
+    a = load_custom_object(write_object(tmp_path, mjcf="two.xml"))
+    b = load_custom_object(write_object(tmp_path, mjcf="two.xml", joint="flap2_hinge", grasp_site=None,
+                                        parts={"base": "cabinet", "panel2": "door"}, target_part="door"))
+    assert a.name == b.name and a.scene_key != b.scene_key
+    env = OpenDoorEnv(objects=[a, b])
+    env.reset(seed=0, options=dict(object_index=0))
+    joint_a = env.scene.obj_joint
+    env.reset(seed=0, options=dict(object_index=1))
+    assert env.scene.obj_joint != joint_a and env.scene.obj.joint == "flap2_hinge"
+
+
+def test_turn_task_without_grasp_site_reaches_its_switchlink(tmp_path):
+    obj = load_custom_object(write_object(tmp_path, grasp_site=None, relative_target=True, target=0.9,
+                                          parts={"base": "cabinet", "panel_geom": "door", "grip": "switchlink"}))
+    assert obj.target_part == "switchlink"
+    env = OpenDoorEnv(objects=[obj])
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(8))
+    assert set(env.scene.geom_part[env.scene.target_geoms].tolist()) == {PART_ID["switchlink"]}
+    assert np.isfinite(info["progress"])
+
+
+def test_cli_takes_custom_objects(tmp_path, capsys):
+    from csac_arm.cli import main
+
+    desc = str(write_object(tmp_path))
+    assert main(["oracle", "--task", "open-door", "--object", desc, "--episodes", "1",
+                 "--json", str(tmp_path / "o.json")]) == 0
+    assert json.loads((tmp_path / "o.json").read_text())["rows"][0]["object"] == "custom:flap"
+    run = tmp_path / "run"
+    assert main(["train", "--task", "open-door", "--object", desc, "--steps", "40", "--start-steps", "10",
+                 "--update-after", "10", "--eval-every", "0", "--out", str(run)]) == 0
+    assert json.loads((run / "config.json").read_text())["config"]["objects"] == [desc]
+    assert main(["evaluate", str(run), "--object", desc, "--episodes", "1", "--json", str(tmp_path / "e.json")]) == 0
+    ev = json.loads((tmp_path / "e.json").read_text())
+    assert ev["objects"] == [desc] and ev["episodes"][0]["object"] == "custom:flap"
+    assert main(["demo", "--object", desc, "--episodes", "1", "--out", str(tmp_path / "demo")]) == 2  # needs --task
+    assert "one task" in capsys.readouterr().err

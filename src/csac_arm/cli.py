@@ -10,6 +10,12 @@ from .envs import CONTROL_MODES, TASK_NAMES
 from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS
 
 
+def _add_object(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--object", action="append", default=None, metavar="FILE.json",
+                   help="a custom object description (README: Bring your own object) to use instead of the "
+                        "split's objects; repeat for several")
+
+
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--split", default="test", choices=["train", "test", "sample"], help="object instances to use")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (episode k uses seed + k)")
@@ -22,7 +28,8 @@ def cmd_oracle(args) -> int:
     from .experiments.tables import format_table
 
     res = evaluate_oracle(args.task, episodes=args.episodes, split=args.split, seed=args.seed,
-                          control_mode=args.control_mode, video=args.video, video_episodes=args.video_episodes)
+                          control_mode=args.control_mode, video=args.video, video_episodes=args.video_episodes,
+                          objects=tuple(args.object or ()))
     print(format_table([res], COLUMNS))
     if args.video:
         print(f"video: {args.video}")
@@ -35,7 +42,8 @@ def cmd_oracle(args) -> int:
 def cmd_demo(args) -> int:
     from .experiments.demo import run_demo
 
-    res = run_demo(args.out, episodes=args.episodes, seed=args.seed)
+    tasks = (args.task,) if args.task else TASK_NAMES
+    res = run_demo(args.out, episodes=args.episodes, seed=args.seed, tasks=tasks, objects=tuple(args.object or ()))
     print("\nHeld-out objects (energy: sum over steps of mean ||qdot||^2, Eq. 35 without beta; work in J)")
     print(res["table"])
     print(f"\nwrote {res['out']}/: a video per task (<task>.mp4), demo_metrics.json, demo_table.md, "
@@ -106,7 +114,8 @@ def cmd_train(args) -> int:
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
                       eval_every=args.eval_every, eval_episodes=args.eval_episodes,
                       checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps,
-                      critic_warmup=args.critic_warmup, train_split=args.train_split, num_envs=args.num_envs,
+                      critic_warmup=args.critic_warmup, init_policy=args.init_policy, train_split=args.train_split,
+                      num_envs=args.num_envs, objects=tuple(args.object or ()),
                       updates_per_step=args.updates_per_step, start_steps=args.start_steps,
                       update_after=args.update_after, agent=agent)
     out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
@@ -134,13 +143,30 @@ def cmd_demos(args) -> int:
     return 0
 
 
+def cmd_dagger(args) -> int:
+    from .rl.config import AgentConfig, TrainConfig
+    from .rl.dagger import DaggerConfig, run_dagger
+
+    cfg = DaggerConfig(train=TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, seed=args.seed,
+                                         train_split=args.train_split, agent=AgentConfig(method=args.method)),
+                       iterations=args.iterations, episodes=args.episodes, noise=args.noise,
+                       val_episodes=args.val_episodes)
+    out = args.out or f"runs/dagger/{args.task}-{args.obs}-s{args.seed}"
+    res = run_dagger(cfg, out)
+    best = res["history"][res["best_iteration"]]
+    print(f"{out}/policy.pt: iteration {res['best_iteration']}, validation success {100 * best['val_success_rate']:.0f} % "
+          f"({cfg.val_episodes} episodes on sampled objects), energy {best['val_energy']:.1f}; transitions in "
+          f"{out}/demos.npz (for `csac-arm train --demos ... --init-policy {out}/policy.pt`)")
+    return 0
+
+
 def cmd_evaluate(args) -> int:
     from .common.io import atomic_write_json
     from .experiments.evaluate import COLUMNS, evaluate_checkpoint
     from .experiments.tables import format_table
 
     res = evaluate_checkpoint(args.checkpoint, episodes=args.episodes, split=args.split, seed=args.seed,
-                              per_episode=True, deterministic=not args.stochastic)
+                              per_episode=True, deterministic=not args.stochastic, objects=tuple(args.object or ()))
     res["name"] = f"{res['method']} ({res['task']})"
     print(format_table([res], COLUMNS))
     out = args.json or str(Path(args.checkpoint).with_suffix("")) + f"-eval-{args.split}.json"
@@ -198,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video-episodes", type=int, default=2, help="episodes to put in the video")
     p.add_argument("--json", default=None, help="write metrics and per-episode rows to this JSON file")
     _add_common(p)
+    _add_object(p)
     p.set_defaults(func=cmd_oracle)
 
     p = sub.add_parser("demo", help="the main job: shipped CSAC policies beside the scripted oracle on held-out "
@@ -205,6 +232,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="output folder")
     p.add_argument("--episodes", type=int, default=10, help="episodes per task")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--task", default=None, choices=TASK_NAMES, help="one task only (needed with --object)")
+    _add_object(p)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("train", help="train SAC, SAC with an energy penalty, or constrained SAC (resumable)")
@@ -225,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", default=None, help="demonstration file from `csac-arm demos` (half of each batch)")
     p.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning warm start steps on the demos")
     p.add_argument("--critic-warmup", type=int, default=0, help="critic-only updates on the demos after BC")
+    p.add_argument("--init-policy", default=None, help="a policy file (e.g. from `csac-arm dagger`) whose actor "
+                                                       "starts the run")
     p.add_argument("--bc-weight", type=float, default=0.0, help="TD3+BC actor term on the demo rows (0: off)")
     p.add_argument("--train-split", default="train", choices=["train", "sample"],
                    help="training objects: the 4 fixed instances, or a fresh sampled instance per episode")
@@ -237,7 +268,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cost-estimate", default="batch", choices=COST_ESTIMATES,
                    help="J_c in the multiplier update: batch mean cost, recent episodes' per-step cost, the cost "
                         "critic at sampled actions, or at the mean action (the deployed policy's cost)")
+    _add_object(p)
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("dagger", help="a student policy by DAgger with the scripted oracle as teacher (its labels of "
+                                      "the student's own states); the best iteration on validation objects")
+    p.add_argument("--task", default="open-door", choices=TASK_NAMES)
+    p.add_argument("--obs", default="state", choices=[k for k in OBS_KINDS if k == "state" or k.endswith("-frozen")])
+    p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
+    p.add_argument("--method", default="csac", choices=METHODS, help="the method whose actor config the student uses "
+                                                                    "(for fine-tuning it with `train --init-policy`)")
+    p.add_argument("--iterations", type=int, default=8)
+    p.add_argument("--episodes", type=int, default=40, help="episodes collected per iteration")
+    p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
+    p.add_argument("--val-episodes", type=int, default=30, help="validation episodes per iteration (sampled objects)")
+    p.add_argument("--train-split", default="sample", choices=["train", "sample"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="output folder (default runs/dagger/TASK-OBS-sSEED)")
+    p.set_defaults(func=cmd_dagger)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
     p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")
@@ -246,6 +294,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="episode seeds seed, seed + 1, ...")
     p.add_argument("--json", default=None, help="output file (default: beside the checkpoint)")
     p.add_argument("--stochastic", action="store_true", help="sample the policy's actions (default: their mean)")
+    _add_object(p)
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("reproduce", help="the grid tasks x methods x seeds of a config file (resumable)")

@@ -127,16 +127,16 @@ class ArmTaskEnv(gym.Env):
         return make_object(self.category, draw_instance(self.split, self.np_random))
 
     def _load(self, obj: ArticulatedObject) -> None:
-        if obj.name in self._scenes:
-            self._scenes.move_to_end(obj.name)
+        if obj.scene_key in self._scenes:
+            self._scenes.move_to_end(obj.scene_key)
         else:
             scene = compile_scene(obj, self.cfg)
-            self._scenes[obj.name] = (scene, mujoco.MjData(scene.model))
+            self._scenes[obj.scene_key] = (scene, mujoco.MjData(scene.model))
             while len(self._scenes) > _SCENE_CACHE:
                 old, _ = self._scenes.popitem(last=False)
                 for key in [k for k in self._renderers if k[0] == old]:
                     self._renderers.pop(key).close()
-        self.scene, self.data = self._scenes[obj.name]
+        self.scene, self.data = self._scenes[obj.scene_key]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -146,8 +146,16 @@ class ArmTaskEnv(gym.Env):
         sc, m, d, rng, cfg = self.scene, self.scene.model, self.data, self.np_random, self.cfg
         x, y = rng.uniform(*(cfg.pose_x or self.pose_x)), rng.uniform(*(cfg.pose_y or self.pose_y))
         yaw = rng.uniform(*(cfg.pose_yaw or self.pose_yaw))
-        m.body_pos[sc.root_body] = [x, y, 0.0]
-        m.body_quat[sc.root_body] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        # The table placement, composed with the object's own root pose (a custom file's).
+        place = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+        offset, own = np.asarray(obj.params.get("root_pos", (0.0, 0.0, 0.0))), obj.params.get("root_quat")
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, place)
+        m.body_pos[sc.root_body] = np.array([x, y, 0.0]) + rot.reshape(3, 3) @ offset
+        if own is None:
+            m.body_quat[sc.root_body] = place
+        else:
+            mujoco.mju_mulQuat(m.body_quat[sc.root_body], place, np.asarray(own, dtype=np.float64))
         mujoco.mj_resetData(m, d)
         q_arm = robot.HOME_QPOS + rng.uniform(-cfg.arm_init_noise, cfg.arm_init_noise, size=7)
         d.qpos[sc.arm_qpos] = np.clip(q_arm, self.limits.lower, self.limits.upper)
@@ -356,7 +364,7 @@ class ArmTaskEnv(gym.Env):
 
     def render_hand_camera(self) -> dict[str, np.ndarray]:
         """The hand camera's rgb (H, W, 3) uint8, depth (H, W) float32 m, seg (H, W) int16."""
-        key = (self.scene.obj.name, "hand")
+        key = (self.scene.obj.scene_key, "hand")
         cam = self._renderers.get(key)
         if cam is None:
             cam = PartCamera(self.scene.model, self.cfg.image_height, self.cfg.image_width, self.scene.geom_part,
@@ -375,7 +383,7 @@ class ArmTaskEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array" or self.scene is None:
             return None
-        key = (self.scene.obj.name, "scene")
+        key = (self.scene.obj.scene_key, "scene")
         r = self._renderers.get(key)
         if r is None:
             r = cheap_gl(mujoco.Renderer(self.scene.model, self.cfg.render_height, self.cfg.render_width))

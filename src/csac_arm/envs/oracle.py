@@ -47,13 +47,25 @@ PREGRASP_POSE_TOL = (0.01, 0.05)  # (m, rad): the pregrasp pose counts as reache
 GRASP_REACHED = 0.006  # m: the tool is on the grasp site, start closing
 LEAD_HINGE = 0.15  # rad: how far ahead of the door's or valve's angle the operate pose is carried
 LEAD_SLIDE = 0.04  # m: the same for a drawer
+# Phases read from the state (phase_from_state=True):
+GRIPPED = 0.2  # gripper closed at least this far (action units, -1 open .. +1 closed) with a pad on the part
+APPROACH_LATERAL = 0.02  # m: the tool is on the approach line (off it by less than this)
+APPROACH_ROT = 0.2  # rad: ... and aligned with the grasp frame
+MISSED_GRIP = 0.8  # fingers closed this far with no pad on the part: the grasp missed
+CLOSE_REACH = 0.015  # m: the tool is on the grasp site: keep closing (the squeeze nudges the hand)
+REPLAN_SITE_MOVED = 0.02  # m: the grasp site moved this far from where the plan was made: plan anew
 
 
 class ScriptedOracle:
     """Call ``reset(env)`` after each env reset, then ``act()`` each step."""
 
     def __init__(self, lead: float | None = None, close_steps: int = 4, goal_margin: float = 1.0,
-                 rest_gain: float = 0.3, hold_at: float = 0.96):
+                 rest_gain: float = 0.3, hold_at: float = 0.96, phase_from_state: bool = False):
+        # phase_from_state: read the phase from the state every step (gripper closure, pads
+        # on the part, the tool's pose against the grasp frame) instead of keeping it from
+        # step to step, so that the oracle acts sensibly from any state, e.g. one a learner
+        # reached (DAgger labels), and is a function of the state within an episode.
+        self.phase_from_state = phase_from_state
         self.lead = lead
         self.close_steps = close_steps
         self.goal_margin = goal_margin
@@ -78,6 +90,39 @@ class ScriptedOracle:
         """Plan a grasp from the current state and go for it."""
         self.phase, self._count, self._lost = "pregrasp", 0, 0
         self._plan()
+        self._plan_site = self._site_frame()[0]
+
+    def _grip(self) -> float:
+        """The fingers' closure now in action units (-1 open, +1 closed)."""
+        q = float(np.mean(self.env.data.qpos[self.env.scene.finger_qpos]))
+        return 1.0 - 2.0 * q / robot.FINGER_TRAVEL
+
+    def _state_phase(self) -> str:
+        """The phase the state is in: gripped -> operate (hold past hold_at); tool on the
+        site -> close; tool on the approach line or at the pregrasp pose -> approach; else
+        pregrasp (planned anew if the grasp site moved since the plan)."""
+        env = self.env
+        if env.pads_touching() >= 1 and self._grip() > GRIPPED:
+            q_ref, q_goal = env.goal
+            progress = (float(env.data.qpos[env.scene.obj_qpos]) - q_ref) / (q_goal - q_ref)
+            return "hold" if progress >= self.hold_at else "operate"
+        if self._grip() > MISSED_GRIP:  # closed on nothing: open and come in again
+            return "pregrasp"
+        site, rot = self._grasp_pose(0.0)
+        tcp, tcp_rot = self._tool_frame()
+        closing = self.phase in ("close", "operate", "hold")
+        if np.linalg.norm(site - tcp) < (CLOSE_REACH if closing else GRASP_REACHED):
+            return "close"
+        d = tcp - site
+        back = -float(np.dot(d, rot[:, 2]))
+        lateral = float(np.linalg.norm(d + back * rot[:, 2]))
+        rot_err = float(np.linalg.norm(kinematics.orientation_error(rot, tcp_rot)))
+        if -0.015 < back < PREGRASP_DIST + 0.01 and lateral < APPROACH_LATERAL and rot_err < APPROACH_ROT:
+            return "approach"
+        if np.linalg.norm(site - self._plan_site) > REPLAN_SITE_MOVED:
+            self._plan()
+            self._plan_site = site
+        return "pregrasp"
 
     # ------------------------------------------------------------------ geometry
     def _site_frame(self) -> tuple[np.ndarray, np.ndarray]:
@@ -282,11 +327,14 @@ class ScriptedOracle:
     def _close(self) -> np.ndarray:
         # Ramp the finger target: a full-force snap moves the pads so fast (metres per
         # second) that they tunnel through a thin bar or rim instead of squeezing it.
+        pos, rot = self._grasp_pose(0.0)
+        if self.phase_from_state:  # the ramp from the fingers' closure now
+            step = (1.0 - APPROACH_GRIP) / CLOSE_RAMP
+            return self._track(pos, rot, min(1.0, max(APPROACH_GRIP, self._grip()) + step), self._q_grasp)
         self._count += 1
         if self._count >= self.close_steps:
             self.phase = "operate"
         frac = min(1.0, self._count / CLOSE_RAMP)
-        pos, rot = self._grasp_pose(0.0)
         return self._track(pos, rot, APPROACH_GRIP + frac * (1.0 - APPROACH_GRIP), self._q_grasp)
 
     def _grasp_lost(self) -> bool:
@@ -310,6 +358,12 @@ class ScriptedOracle:
 
     def act(self, obs=None) -> np.ndarray:
         env = self.env
+        if self.phase_from_state:
+            self.phase = self._state_phase()
+            if self.phase == "pregrasp":
+                return self._joint_action(self._q_pre, APPROACH_GRIP)
+            if self.phase == "operate":
+                return self._operate()
         if self.phase == "pregrasp":
             a = self._pregrasp()
             if a is not None:

@@ -123,8 +123,11 @@ def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
             subtree.add(b)
     target_cls = PART_ID[obj.target_part]
     target = [g for g in range(model.ngeom) if geom_part[g] == target_cls and int(model.geom_bodyid[g]) in subtree]
+    if not target:  # no geom of the class: the moving part's geoms stand in for it
+        target = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in subtree]
     if not target:
-        target = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) == moving]
+        raise ValueError(f"object {obj.name!r}: the operated joint {obj.joint!r} moves no geom, so there is no "
+                         f"part to reach; label the moving part's geoms {obj.target_part!r} in the part map")
     grasp = name(S, OBJECT_PREFIX + obj.grasp_site) if obj.grasp_site else -1
     return Scene(
         obj=obj, model=model,

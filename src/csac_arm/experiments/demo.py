@@ -14,6 +14,7 @@ import numpy as np
 
 from ..common.io import atomic_write_bytes, atomic_write_json
 from ..envs import TASK_NAMES, make_env
+from ..envs.objects import load_custom_object
 from ..rl.checkpoint import load_agent
 from ..rl.export import POLICIES_DIR
 from ..rl.rollout import evaluate_policy
@@ -26,13 +27,16 @@ COLUMNS = (("task", "task", ""), ("policy", "who", ""), ("episodes", "episodes",
            ("energy", "energy", ".1f"), ("cost", "cost", ".2f"), ("work (J)", "work", ".1f"))
 
 
-def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | None, video_episodes: int = 2) -> dict:
-    """The shipped policy's metrics on ``episodes`` held-out episodes, and its video."""
+def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | None, video_episodes: int = 2,
+                   objects: tuple[str, ...] = ()) -> dict:
+    """The shipped policy's metrics on ``episodes`` held-out episodes (or on the custom
+    ``objects``), and its video."""
     cfg, agent = load_agent(policy_file)
     if cfg.obs != "state":
         raise ValueError(f"{policy_file}: the demo runs state-observation policies; this one uses {cfg.obs!r}")
     env = make_env(cfg.task, obs_mode="state", control_mode=cfg.control_mode, split="test",
-                   render_mode="rgb_array" if video else None)
+                   render_mode="rgb_array" if video else None,
+                   objects=[load_custom_object(p) for p in objects] or None)
     recorder = VideoRecorder(env, video_episodes) if video else None
     res = evaluate_policy(agent, env, None, episodes, seed=seed, per_episode=True, on_step=recorder)
     env.close()
@@ -44,17 +48,21 @@ def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | No
 
 
 def run_demo(out: str | Path = "out/demo", episodes: int = 5, seed: int = 0, policies: str | Path = POLICIES_DIR,
-             progress: bool = True) -> dict:
+             progress: bool = True, tasks: tuple[str, ...] = TASK_NAMES, objects: tuple[str, ...] = ()) -> dict:
+    """The shipped policies beside the oracle on held-out objects of ``tasks``; with
+    ``objects`` (custom object files, one task), on those objects instead."""
+    if objects and len(tasks) != 1:
+        raise ValueError(f"custom objects belong to one task: give one task with them, got {list(tasks)}")
     out, policies = Path(out), Path(policies)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     results = []
-    for task in TASK_NAMES:
+    for task in tasks:
         pol = policies / f"{task}.pt"
         if pol.exists():
-            results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4"))
+            results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4", objects=objects))
         orc = evaluate_oracle(task, episodes=episodes, split="test", seed=seed, progress=progress,
-                              video=None if pol.exists() else out / f"{task}.mp4")
+                              video=None if pol.exists() else out / f"{task}.mp4", objects=objects)
         results.append(dict(orc, who="scripted oracle"))
     table = format_table(results, COLUMNS)
     atomic_write_json(out / "demo_metrics.json", results)

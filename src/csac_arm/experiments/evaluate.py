@@ -7,6 +7,7 @@ and a printed table.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from ..rl.checkpoint import load_agent
@@ -19,15 +20,18 @@ COLUMNS = (("policy", "name", ""), ("success", "success_rate", PERCENT), ("steps
 
 
 def evaluate_checkpoint(checkpoint: str | Path, episodes: int = 50, split: str = "test", seed: int = 0,
-                        per_episode: bool = False, deterministic: bool = True) -> dict:
-    """The metrics of ``checkpoint`` over ``episodes`` held-out episodes (seeds seed...)."""
+                        per_episode: bool = False, deterministic: bool = True, objects: tuple[str, ...] = ()) -> dict:
+    """The metrics of ``checkpoint`` over ``episodes`` held-out episodes (seeds seed...);
+    ``objects`` (custom object files) replace the split's objects."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     cfg, agent = load_agent(checkpoint)
+    if objects:
+        cfg = replace(cfg, objects=tuple(str(o) for o in objects))
     res = evaluate_policy(agent, make_env_for(cfg, split), None, episodes, seed=seed, per_episode=per_episode,
                           deterministic=deterministic)
     res.update(checkpoint=str(checkpoint), task=cfg.task, method=cfg.agent.method, obs=cfg.obs,
                control_mode=cfg.control_mode, train_steps=cfg.steps, split=split, eval_episodes=episodes,
-               deterministic=deterministic)
+               deterministic=deterministic, objects=list(cfg.objects))
     return res
 

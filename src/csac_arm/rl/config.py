@@ -154,6 +154,9 @@ class TrainConfig:
     'sample' (a fresh procedural instance every episode, never a held-out id)."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
+    objects: tuple[str, ...] = ()
+    """Custom object files (JSON, README "Bring your own object"): the run trains and
+    evaluates on these instead of the procedural objects of the splits."""
     checkpoint_every: int = 5_000
     """Checkpoint at the first episode end after every this many steps."""
     save_buffer: bool = True
@@ -167,6 +170,9 @@ class TrainConfig:
     maximum likelihood: the policy's spread is fitted as well as its mean)."""
     bc_lr: float = 4e-4
     """Learning rate of the BC warm start (its own: a run may give the RL actor a smaller one)."""
+    init_policy: str | None = None
+    """A policy file (`csac-arm dagger`, `csac-arm export --policy`) whose actor starts the
+    run: loaded before any BC warm start or critic warm-up."""
     critic_warmup: int = 0
     """After the BC warm start, critic-only updates on demonstration batches (the actor,
     temperature and multiplier held), so that the first actor updates follow a critic
@@ -202,6 +208,8 @@ def train_config_from_dict(d: dict) -> TrainConfig:
     """The TrainConfig of its ``asdict`` form (a saved run, a grid trial): lists back to tuples."""
     d = dict(d)
     agent = dict(d.pop("agent", {}))
+    if "objects" in d:
+        d["objects"] = tuple(d["objects"])
     for k in ("hidden", "pid_gains"):
         if k in agent:
             agent[k] = tuple(agent[k])

@@ -15,13 +15,17 @@ def make_env_for(cfg: TrainConfig, split: str = "train"):
 
     frozen = cfg.obs.endswith("-frozen")
     kind = cfg.obs.removesuffix("-frozen")
-    obs_mode = "state" if kind == "state" else "rgbd"
+    kw = dict(obs_mode="state" if kind == "state" else "rgbd", control_mode=cfg.control_mode, split=split)
+    if cfg.objects:
+        from ..envs.objects import load_custom_object
+
+        kw["objects"] = [load_custom_object(p) for p in cfg.objects]
     if cfg.task.startswith("csac_arm/"):
-        env = gym.make(cfg.task, obs_mode=obs_mode, control_mode=cfg.control_mode, split=split).unwrapped
+        env = gym.make(cfg.task, **kw).unwrapped
     elif "/" in cfg.task or cfg.task.endswith("-v1"):
         return gym.make(cfg.task)
     else:
-        env = make_env(cfg.task, obs_mode=obs_mode, control_mode=cfg.control_mode, split=split)
+        env = make_env(cfg.task, **kw)
     if kind == "state":
         return env
     from ..perception.loading import load_encoder

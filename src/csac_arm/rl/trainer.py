@@ -112,8 +112,18 @@ class Trainer:
         return self.agent.act_batch(stack(0), stack(1), stack(2))
 
     def _warm_start(self) -> None:
-        """BC of the actor, then critic-only updates, on the demonstrations (before step 0)."""
+        """Before step 0: the actor of ``init_policy``; then BC of the actor and critic-only
+        updates on the demonstrations."""
         cfg = self.cfg
+        if cfg.init_policy:
+            state = load_checkpoint(cfg.init_policy, self.agent.device)
+            try:
+                self.agent.actor.load_state_dict(state["agent"]["actor"])
+            except (KeyError, RuntimeError) as err:
+                raise ValueError(f"init_policy {cfg.init_policy} does not fit this run's actor "
+                                 f"(obs {self.adapt.dim}, hidden {cfg.agent.hidden}): {err}") from err
+        if self.demos is None:
+            return
         if cfg.bc_steps > 0:
             behaviour_cloning(self.agent, self.demos, cfg.bc_steps, cfg.batch_size, self.rng, lr=cfg.bc_lr)
         for _ in range(cfg.critic_warmup):
@@ -128,7 +138,7 @@ class Trainer:
         envs reset, so that a checkpoint holds the generator state their next reset starts from."""
         cfg, n = self.cfg, self.cfg.num_envs
         self.log.open(self.step)
-        if self.step == 0 and self.demos is not None:
+        if self.step == 0:
             self._warm_start()
         if self.step == 0 and self.eval_env is not None and self.log.last("eval") is None:
             self._evaluate()  # the starting point of the learning curve (after any warm start)

@@ -52,11 +52,24 @@ class ArticulatedObject:
     approach direction into the part and its x axis the fingers' closing axis."""
     params: dict = field(default_factory=dict)
     """The generator's parameters (sizes, handle type, damping...), for inspection."""
+    part: str | None = None
+    """The part class that the reach and grasp terms refer to; None: 'switchlink' for a
+    valve or a turn (relative_target), else 'handle'."""
+    uid: str = ""
+    """What tells apart objects of one name (a custom object's description digest): the
+    env keeps one compiled scene per ``scene_key``."""
 
     @property
     def target_part(self) -> str:
         """The part class that the reach and grasp terms refer to."""
-        return "switchlink" if self.category == "valve" else "handle"
+        if self.part is not None:
+            return self.part
+        return "switchlink" if self.category == "valve" or self.relative_target else "handle"
+
+    @property
+    def scene_key(self) -> str:
+        """The key of this object's compiled scene (name and uid)."""
+        return f"{self.name}#{self.uid}" if self.uid else self.name
 
 
 def instance_rng(category: str, instance_id: int) -> np.random.Generator:

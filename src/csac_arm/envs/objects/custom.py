@@ -9,23 +9,35 @@ The object description is a JSON file (or the same fields as keyword arguments):
       "relative_target": false,          # false: open to target; true: turn by target
       "init_range": [0.0, 0.05],         # initial joint position range
       "parts": {"handle_body": "handle", "door_panel": "door", "carcass": "cabinet"},
-      "grasp_site": "grasp"              # optional: reach target and oracle grasp frame
+      "grasp_site": "grasp",             # optional: reach target and oracle grasp frame
+      "target_part": "handle"            # optional: the part class reached and grasped
     }
 
 Keys of ``parts`` are body names (every geom of the body gets the class) or geom names
 (overriding the body's class). Classes: handle, door, cabinet, fixlink, switchlink, other.
 The MJCF worldbody must hold exactly one body (the root, placed on the table in front
 of the robot with the task's pose randomisation), with the object's front towards -x.
-Without ``grasp_site`` the reach target is the centre of the geoms of class handle
-(switchlink for a turn task) and the scripted oracle is not available.
+The root's own ``pos`` and orientation are kept as an offset from that placement.
+Without ``grasp_site`` the reach target is the centre of the geoms of the target part
+(``target_part``: default switchlink for a turn task, else handle) and the scripted
+oracle is not available.
+
+Third-party assets load as they are: unnamed geoms are named ``<body>_geom<k>``; geoms the
+source makes visual-only (contype = conaffinity = 0) stay visual-only (rendered and
+labelled, never touched); every other geom collides with the robot. The description is
+checked against the compiled model: the target must be non-zero and inside the joint's
+range (a joint that opens towards negative q needs a negative target), ``init_range``
+inside the range, and the grasp site's z axis must point into the part.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 from ..robot import WORLD_CONAFFINITY, WORLD_CONTYPE
 from .base import PART_ID, ArticulatedObject
@@ -50,7 +62,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     missing = [k for k in required if k not in desc]
     if missing:
         raise ValueError(f"custom object: missing field(s) {missing}; required: {list(required)}")
-    unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name"}
+    unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name", "target_part"}
     if unknown:
         raise ValueError(f"custom object: unknown field(s) {sorted(unknown)}")
     mjcf = Path(desc["mjcf"])
@@ -75,11 +87,19 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     for key, cls in desc["parts"].items():
         if cls not in PART_ID:
             raise ValueError(f"custom object: unknown part class {cls!r} for {key!r}; known: {list(PART_ID)}")
+    if desc.get("target_part", "handle") not in PART_ID:
+        raise ValueError(f"custom object: unknown target_part {desc['target_part']!r}; known: {list(PART_ID)}")
+    taken = {g.name for g in spec.geoms if g.name}
     for geom in spec.geoms:
-        if not geom.name:
-            raise ValueError(f"custom object: every geom must be named ({mjcf} has an unnamed geom)")
-        geom.contype, geom.conaffinity = WORLD_CONTYPE, WORLD_CONAFFINITY
         body = geom.parent
+        if not geom.name:  # third-party assets name few geoms: <body>_geom<k>, unique
+            k = 0
+            while f"{body.name or 'body'}_geom{k}" in taken:
+                k += 1
+            geom.name = f"{body.name or 'body'}_geom{k}"
+            taken.add(geom.name)
+        if geom.contype or geom.conaffinity:  # visual-only geoms of the source stay so
+            geom.contype, geom.conaffinity = WORLD_CONTYPE, WORLD_CONAFFINITY
         cls = desc["parts"].get(geom.name, desc["parts"].get(body.name))
         if cls is not None:
             parts[geom.name] = cls
@@ -92,7 +112,68 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     if grasp is not None and spec.site(grasp) is None:
         raise ValueError(f"custom object: grasp_site {grasp!r} not found in {mjcf}")
     init = tuple(float(x) for x in desc.get("init_range", (0.0, 0.0)))
-    return ArticulatedObject(name=f"custom:{desc.get('name', mjcf.stem)}", category="custom", spec=spec,
-                             joint=desc["joint"], target=float(desc["target"]),
-                             relative_target=bool(desc.get("relative_target", False)), init_range=init,
-                             parts=parts, grasp_site=grasp, params={"mjcf": str(mjcf)})
+    if len(init) != 2 or init[0] > init[1]:
+        raise ValueError(f"custom object: init_range must be [low, high] with low <= high, got {list(init)}")
+    obj = ArticulatedObject(name=f"custom:{desc.get('name', mjcf.stem)}", category="custom", spec=spec,
+                            joint=desc["joint"], target=float(desc["target"]),
+                            relative_target=bool(desc.get("relative_target", False)), init_range=init,
+                            parts=parts, grasp_site=grasp, params={"mjcf": str(mjcf)},
+                            part=desc.get("target_part"))
+    root_pos, root_quat = _check_against_model(obj, mjcf)
+    obj.params.update(root_pos=root_pos, root_quat=root_quat)
+    # Two objects of one MJCF file (a cabinet's two doors) differ in joint, target, parts...
+    digest = json.dumps(dict(mjcf=str(mjcf.resolve()), **{k: v for k, v in desc.items() if k != "mjcf"}),
+                        sort_keys=True, default=str)
+    obj.uid = hashlib.sha1(digest.encode()).hexdigest()[:12]
+    return obj
+
+
+def _check_against_model(obj: ArticulatedObject, mjcf: Path) -> tuple[list[float], list[float]]:
+    """Errors for a description that can never succeed or that the oracle cannot plan for;
+    returns the root body's own pose (pos, quat) in the file."""
+    try:
+        model = obj.spec.copy().compile()
+    except Exception as err:
+        raise ValueError(f"custom object: {mjcf} does not compile: {err}") from err
+    data = mujoco.MjData(model)
+    j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, obj.joint)
+    lo, hi = (float(x) for x in model.jnt_range[j])
+    limited = bool(model.jnt_limited[j])
+    where = f"custom object {mjcf.name}, joint {obj.joint!r}"
+    if obj.target == 0:
+        raise ValueError(f"{where}: target must be non-zero (progress is measured as a fraction of it)")
+    if limited:
+        if not (lo <= obj.init_range[0] and obj.init_range[1] <= hi):
+            raise ValueError(f"{where}: init_range {list(obj.init_range)} lies outside the joint's range [{lo}, {hi}]")
+        reach = [obj.init_range[0] + obj.target, obj.init_range[1] + obj.target] if obj.relative_target \
+            else [obj.target]
+        if not all(lo <= r <= hi for r in reach):
+            hint = " (the joint opens towards negative q: use a negative target)" if lo < 0 <= hi and obj.target > 0 \
+                and -obj.target >= lo else ""
+            raise ValueError(f"{where}: target {obj.target} cannot be reached inside the joint's range "
+                             f"[{lo}, {hi}]{hint}")
+    if obj.grasp_site:
+        data.qpos[model.jnt_qposadr[j]] = obj.init_range[0]
+        mujoco.mj_forward(model, data)
+        s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, obj.grasp_site)
+        body = int(model.jnt_bodyid[j])
+        subtree = {b for b in range(model.nbody) if _descends(model, b, body)}
+        target_names = {g for g, c in obj.parts.items() if c == obj.target_part}
+        others = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in subtree
+                  and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) not in target_names]
+        if others:
+            into = data.geom_xpos[others].mean(axis=0) - data.site_xpos[s]
+            z = data.site_xmat[s].reshape(3, 3)[:, 2]
+            if float(np.dot(z, into)) <= 0:
+                raise ValueError(f"custom object {mjcf.name}: grasp_site {obj.grasp_site!r} has its z axis pointing "
+                                 f"out of the part (z = {np.round(z, 3).tolist()}); its z axis is the approach "
+                                 f"direction into the part: rotate the site by 180 degrees about x")
+    return model.body_pos[1].tolist(), model.body_quat[1].tolist()
+
+
+def _descends(model, b: int, ancestor: int) -> bool:
+    while b > 0:
+        if b == ancestor:
+            return True
+        b = int(model.body_parentid[b])
+    return b == ancestor
