@@ -1,7 +1,8 @@
 """Ship the best CSAC policy per task of a runs folder for `csac-arm demo`.
 
-Best = highest final held-out success rate, then lowest total energy, among the
-'csac-<init>' trials of each task. Writes src/csac_arm/rl/policies/<task>.pt (actor and
+Best = highest validation success rate (val.json: sampled objects, never the test ids),
+then lowest validation energy, among the 'csac-<init>' trials of each task; the table
+reports the same trial's test evaluation (eval.json). Writes src/csac_arm/rl/policies/<task>.pt (actor and
 provenance only) and src/csac_arm/rl/policies/README.md (which run, commit and evaluation).
 
     .venv/bin/python scripts/ship_policies.py runs/cpu --init demo --command "csac-arm reproduce --config configs/cpu.json"
@@ -24,16 +25,19 @@ def main() -> None:
     ap.add_argument("--command", default="")
     args = ap.parse_args()
     lines = ["# Shipped policies", "", "The energy-constrained SAC policy per task that `csac-arm demo` runs: the best",
-             f"`csac-{args.init}` trial of `{args.runs}` by final held-out success, then energy", "",
+             f"`csac-{args.init}` trial of `{args.runs}` by validation success (sampled objects), then energy;",
+             "the numbers are the same trial's held-out test evaluation", "",
              f"Trained by: `{args.command}`", "",
              "| task | run | commit | held-out success | total energy | steps to success | episodes |",
              "|---|---|---|---|---|---|---|"]
     for task_dir in sorted(p for p in Path(args.runs).iterdir() if (p / f"csac-{args.init}").is_dir()):
-        trials = [t for t in sorted((task_dir / f"csac-{args.init}").glob("seed*")) if (t / "eval.json").exists()]
+        trials = [t for t in sorted((task_dir / f"csac-{args.init}").glob("seed*"))
+                  if (t / "eval.json").exists() and (t / "val.json").exists()]
         if not trials:
             continue
         ev = {t: json.loads((t / "eval.json").read_text()) for t in trials}
-        best = max(trials, key=lambda t: (ev[t]["success_rate"], -ev[t]["energy"]))
+        val = {t: json.loads((t / "val.json").read_text()) for t in trials}
+        best = max(trials, key=lambda t: (val[t]["success_rate"], -val[t]["energy"]))  # selected on validation
         prov = ship_policy(best, POLICIES_DIR / f"{task_dir.name}.pt", note=args.command)
         e = ev[best]
         lines.append(f"| {task_dir.name} | `{best}` | {prov['git_commit'][:10]} | {100 * e['success_rate']:.0f} % | "

@@ -63,3 +63,20 @@ def test_csac_smoke(tmp_path, task, obs):
     train_rows = [r for r in res["rows"] if r["kind"] == "train"]
     assert train_rows and all(np.isfinite(r["ret"]) and r["ep_cost"] >= 0 for r in train_rows)
     assert np.isfinite(trainer.agent.lam)
+
+
+def test_deterministic_episodes_feed_the_multiplier(tmp_path):
+    """cost_estimate 'deterministic': every 4th training episode acts with the mean action
+    and its per-step cost (not the exploring episodes') is the multiplier's J_c."""
+    cfg = TrainConfig(
+        task="open-drawer", steps=400, start_steps=100, update_after=100, batch_size=64, eval_every=0,
+        checkpoint_every=100, agent=AgentConfig(hidden=(64, 64), cost_estimate="deterministic"))
+    assert cfg.deterministic_every == 4  # derived from the cost estimate
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    trainer.train()
+    flags = [r["deterministic"] for r in trainer.rows if r["kind"] == "train"]
+    assert flags == [0.0, 0.0, 0.0, 1.0]
+    det_row = [r for r in trainer.rows if r["kind"] == "train"][3]
+    assert trainer.agent.deterministic_cost == pytest.approx(det_row["ep_cost_per_step"])
+    with pytest.raises(ValueError, match="deterministic episodes"):
+        TrainConfig(deterministic_every=0, agent=AgentConfig(cost_estimate="deterministic"))

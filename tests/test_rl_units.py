@@ -135,22 +135,3 @@ def test_agent_config_rejects_nonsense():
             raise ValueError("cuda present: skip")
         Agent(4, 2, AgentConfig(device="cuda"))
 
-
-def test_critic_mean_cost_estimate_is_the_deployed_policys():
-    """cost_estimate 'critic-mean': (1 - gamma) * max over the cost members of Q_c at the
-    actor's mean action (what is evaluated and deployed), not at a sampled one."""
-    torch.manual_seed(0)
-    agent = Agent(4, 2, AgentConfig(method="csac", cost_estimate="critic-mean", hidden=(16, 16)))
-    buf = ReplayBuffer(64, 4, 2)
-    rng = np.random.default_rng(0)
-    for _ in range(64):
-        buf.add((rng.normal(size=4), None, None), rng.uniform(-1, 1, 2), 1.0, 0.1, (rng.normal(size=4), None, None),
-                False)
-    b = buf.sample(32, rng)
-    with torch.no_grad():
-        mean_act, _ = agent.actor(b.obs, deterministic=True)
-        sampled, _ = agent.actor(b.obs)
-        at = lambda a: float((1 - agent.cfg.gamma) * agent.critic(b.obs, a)[2:].max(dim=0).values.mean())  # noqa: E731
-    est = agent._cost_estimate(b, agent.critic(b.obs, sampled))
-    assert est == pytest.approx(at(mean_act), rel=1e-5)
-    assert est != pytest.approx(at(sampled), rel=1e-5)

@@ -116,6 +116,7 @@ def cmd_train(args) -> int:
                       checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps,
                       critic_warmup=args.critic_warmup, init_policy=args.init_policy, train_split=args.train_split,
                       num_envs=args.num_envs, objects=tuple(args.object or ()),
+                      actor_update_after=args.actor_update_after,
                       updates_per_step=args.updates_per_step, start_steps=args.start_steps,
                       update_after=args.update_after, agent=agent)
     out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
@@ -254,6 +255,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", default=None, help="demonstration file from `csac-arm demos` (half of each batch)")
     p.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning warm start steps on the demos")
     p.add_argument("--critic-warmup", type=int, default=0, help="critic-only updates on the demos after BC")
+    p.add_argument("--actor-update-after", type=int, default=0,
+                   help="env steps of critic-only updates before the actor follows (hold a warm-started actor)")
     p.add_argument("--init-policy", default=None, help="a policy file (e.g. from `csac-arm dagger`) whose actor "
                                                        "starts the run")
     p.add_argument("--bc-weight", type=float, default=0.0, help="TD3+BC actor term on the demo rows (0: off)")
@@ -267,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lambda-lr", type=float, default=1e-3, help="dual ascent step of the multiplier (paper: 1e-3)")
     p.add_argument("--cost-estimate", default="batch", choices=COST_ESTIMATES,
                    help="J_c in the multiplier update: batch mean cost, recent episodes' per-step cost, the cost "
-                        "critic at sampled actions, or at the mean action (the deployed policy's cost)")
+                        "critic, or recent training episodes that acted with the mean action (the deployed policy)")
     _add_object(p)
     p.set_defaults(func=cmd_train)
 

@@ -4,7 +4,8 @@ skipping finished ones, and writes each trial's held-out evaluation.
 
 A grid writes ``RUNS/experiment-<name>.json``; a trial's folder is ``RUNS/<task>/<method>-<init>/seed<k>``: the trainer's files
 (config.json with the git commit, checkpoint.pt, progress.csv, tb/) plus ``eval.json``
-(the final evaluation; its presence marks the trial finished). Re-running a grid resumes
+(the final evaluation; its presence marks the trial finished) and ``val.json`` (the
+validation evaluation that selects shipped policies). Re-running a grid resumes
 unfinished trials from their last checkpoint.
 """
 
@@ -18,7 +19,7 @@ from pathlib import Path
 from ..common.io import atomic_write_json
 from ..envs import TASK_NAMES
 from ..envs.base import REWARD_VERSION
-from ..rl.config import METHODS, AgentConfig, TrainConfig, train_config_from_dict
+from ..rl.config import METHODS, VALIDATION_SEED, AgentConfig, TrainConfig, train_config_from_dict
 
 INITS = ("demo", "scratch")
 """How a trial starts: demonstration-seeded, or from scratch."""
@@ -43,6 +44,9 @@ class ExperimentConfig:
     """Final evaluation episodes per trial (held-out objects; the paper: 50)."""
     eval_split: str = "test"
     """Object split of the final evaluation."""
+    val_episodes: int = 20
+    """Validation episodes per finished trial (``val.json``: objects sampled afresh from
+    seed ``VALIDATION_SEED``, never a test id): what policies are selected on."""
     demo_episodes: int = 200
     """Oracle episodes per task in the demonstration file (made once per task if missing)."""
     demo_noise: float = 0.1
@@ -175,6 +179,10 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     t0 = time.time()
     Trainer(cfg, out, progress=progress).train()
     wall = time.time() - t0
+    if exp.val_episodes > 0:
+        val = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.val_episodes, split="sample",
+                                  seed=VALIDATION_SEED, per_episode=True)
+        atomic_write_json(out / "val.json", val)
     res = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.eval_episodes, split=exp.eval_split,
                               per_episode=True)
     res.update(task=task, method=method, init=init, seed=seed, train_wall_s_this_session=wall)

@@ -58,6 +58,7 @@ class Agent:
                            else Lagrange(cfg.lambda_init, cfg.lambda_lr))
         self.budget = BudgetSchedule(cfg.budget, fractions=cfg.budget_in_fractions, total_steps=total_steps)
         self.episode_cost = float("nan")  # set by the trainer for cost_estimate='episodes'
+        self.deterministic_cost = float("nan")  # ... and for 'deterministic'
         self._online = [p for p in self.critic.parameters()] + ([p for p in self.encoder.parameters()]
                                                                 if self.encoder else [])
         self._target = [p for p in self.critic_target.parameters()] + ([p for p in self.encoder_target.parameters()]
@@ -160,10 +161,8 @@ class Agent:
             return b.cost.mean().item()
         if how == "episodes":
             return self.episode_cost
-        if how == "critic-mean":  # the deployed (deterministic) policy's cost, not the exploring one's
-            with torch.no_grad():
-                feat = self._features(b.obs, b.points, b.mask)
-                q_pi = self.critic(feat, self.actor(feat, deterministic=True)[0])
+        if how == "deterministic":
+            return self.deterministic_cost
         return (1.0 - self.cfg.gamma) * q_pi[self.n_reward:].max(dim=0).values.mean().item()
 
     def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, what: str, parts: dict) -> None:
@@ -182,7 +181,8 @@ class Agent:
                     encoder_target=self.encoder_target.state_dict() if self.encoder else None,
                     actor_opt=self.actor_opt.state_dict(), critic_opt=self.critic_opt.state_dict(),
                     alpha_opt=self.alpha_opt.state_dict(), log_alpha=self.log_alpha.detach().cpu(),
-                    multiplier=self.multiplier.state_dict(), episode_cost=self.episode_cost)
+                    multiplier=self.multiplier.state_dict(), episode_cost=self.episode_cost,
+                    deterministic_cost=self.deterministic_cost)
 
     def load_state_dict(self, state: dict) -> None:
         if state["config"] != asdict(self.cfg):
@@ -201,6 +201,7 @@ class Agent:
             self.log_alpha.copy_(state["log_alpha"])
         self.multiplier.load_state_dict(state["multiplier"])
         self.episode_cost = state["episode_cost"]
+        self.deterministic_cost = state.get("deterministic_cost", float("nan"))
 
 
 __all__ = ["Agent", "AgentConfig", "DivergenceError", "METHODS"]

@@ -17,12 +17,16 @@ from dataclasses import dataclass, field, replace
 
 METHODS = ("sac", "sac-penalty", "csac")
 """The three algorithms: SAC, SAC with the energy penalty in the reward, constrained SAC."""
-COST_ESTIMATES = ("batch", "episodes", "critic", "critic-mean")
+COST_ESTIMATES = ("batch", "episodes", "critic", "deterministic")
 OBS_KINDS = ("state", "points-gt", "points", "points-gt-frozen", "points-frozen")
 """Observations of a run: privileged state, or part point clouds (ground-truth or learned
 masks), raw or as the frozen pretrained PointNet's feature."""
 POINT_OBS = ("points-gt", "points")
 """Observation kinds whose replay holds the point cloud itself (an encoder is trained)."""
+
+VALIDATION_SEED = 50_000
+"""First episode seed of validation episodes: objects freshly sampled ('sample' split, never
+a held-out test id). Models are selected on these, never on the test episodes reported."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
 """The paper's theta schedule (Section 5.4): (env step, per-step budget) pairs."""
@@ -77,10 +81,12 @@ class AgentConfig:
     """J_c_hat of Eq. 26, in per-step cost units like theta:
     'batch'       mean per-step cost c of the minibatch (the paper's Algorithm 1);
     'episodes'    mean per-step cost of the recent training episodes (OmniSafe style);
-    'critic'      (1 - gamma) * mean Q_c(s, a ~ pi(s)): the discounted cost-to-go of the
-                  sampled (training) policy in per-step units;
-    'critic-mean' the same at the policy's mean action: the deterministic policy that is
-                  evaluated and deployed, without the exploration noise's cost."""
+    'critic'        (1 - gamma) * mean Q_c(s, a ~ pi(s)): the discounted cost-to-go of the
+                    sampled (training) policy in per-step units;
+    'deterministic' mean per-step cost of the recent training episodes that acted with the
+                    policy's mean action (``TrainConfig.deterministic_every``): the cost of
+                    the policy that is evaluated and deployed, without the exploration
+                    noise's energy (which otherwise keeps lambda rising)."""
     encoder: str = "auto"
     """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
     reads its features detached); 'none' for flat observations (state, or the frozen
@@ -137,6 +143,14 @@ class TrainConfig:
     """Environment steps before the first update; None: 0 with demos, else 1000."""
     updates_per_step: int = 1
     """Gradient updates per environment step (update-to-data ratio)."""
+    deterministic_every: int | None = None
+    """Every this many training episodes (per env) one acts with the policy's mean action
+    (its per-step cost feeds cost_estimate 'deterministic'; its data is replayed as any
+    other); 0: never; None: 4 with cost_estimate 'deterministic', else 0."""
+    actor_update_after: int = 0
+    """Environment steps of critic-only updates (actor, temperature and multiplier held)
+    before the actor follows the critics: a warm-started actor is not moved by critics
+    that have not yet seen its own online data."""
     num_envs: int = 1
     """Environments collected from at once (one batched policy pass per step of all of them;
     updates stay updates_per_step per env step). With more than 1, a resumed run restarts the
@@ -149,6 +163,9 @@ class TrainConfig:
     """Evaluate on held-out objects every this many steps (at the next episode end); 0: never."""
     eval_episodes: int = 10
     """Episodes per evaluation."""
+    eval_seed: int = 10_000
+    """Seed of the first episode of every periodic evaluation: the same episodes each time,
+    so that the learning curve shows the policy's change, not the draw of objects."""
     train_split: str = "train"
     """Object split of the training env: 'train' (the 4 fixed training instances per task) or
     'sample' (a fresh procedural instance every episode, never a held-out id)."""
@@ -195,10 +212,13 @@ class TrainConfig:
         if (self.bc_steps or self.critic_warmup) and not self.demos:
             raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
         # Derived fields (frozen dataclass: set once, here).
-        derive = {"start_steps": 0 if self.demos else 2_000, "update_after": 0 if self.demos else 1_000}
+        derive = {"start_steps": 0 if self.demos else 2_000, "update_after": 0 if self.demos else 1_000,
+                  "deterministic_every": 4 if self.agent.cost_estimate == "deterministic" else 0}
         for name, value in derive.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
+        if self.agent.cost_estimate == "deterministic" and self.deterministic_every < 1:
+            raise ValueError("cost_estimate 'deterministic' needs deterministic episodes (deterministic_every >= 1)")
         if self.start_steps < 0 or self.update_after < 0:
             raise ValueError(f"need start_steps >= 0 and update_after >= 0, got {self.start_steps}, {self.update_after}")
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))

@@ -36,14 +36,11 @@ from ..envs.oracle import ScriptedOracle
 from .agent import Agent
 from .buffer import ObsAdapter
 from .checkpoint import agent_dims, git_commit
-from .config import TrainConfig
+from .config import VALIDATION_SEED, TrainConfig
 from .demos import save_demos
 from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode
-
-VALIDATION_SEED = 50_000
-"""Episode seeds of the validation episodes (objects sampled from the 'sample' split)."""
 
 
 @dataclass(frozen=True)
@@ -163,7 +160,7 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
         row = dict(iteration=it, samples=len(x), collect_success=float(np.mean(succ)), mse=mse,
                    wall_s=time.perf_counter() - t0, **{f"val_{k}": v for k, v in val.items()})
         history.append(row)
-        if progress or True:
+        if progress:
             tqdm.write(f"it {it}: {len(x)} samples, collect success {row['collect_success']:.2f}, mse {mse:.4f}, "
                        f"validation success {val['success_rate']:.2f}, energy {val['energy']:.1f}")
         key = (val["success_rate"], -val["energy"])

@@ -58,6 +58,8 @@ class Trainer:
         self.log = RunLog(self.out)
         self._wall_before, self._t_start = 0.0, time.perf_counter()  # training wall-clock over sessions
         self.recent_costs: list[float] = []
+        self.recent_det_costs: list[float] = []  # per-step costs of recent deterministic episodes
+        self.env_episodes = [0] * cfg.num_envs  # episodes begun per env (which act deterministically)
         self._next_eval = cfg.eval_every
         self._next_ckpt = cfg.checkpoint_every
         self._resume()
@@ -82,6 +84,8 @@ class Trainer:
         self.step, self.episode, self.log.rows = state["step"], state["episode"], state["rows"]
         self._wall_before = state.get("wall_s", 0.0)
         self.recent_costs = state["recent_costs"]
+        self.recent_det_costs = state.get("recent_det_costs", [])
+        self.env_episodes = state.get("env_episodes", self.env_episodes)
         self._next_eval, self._next_ckpt = state["next_eval"], state["next_ckpt"]
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
@@ -92,6 +96,7 @@ class Trainer:
             agent=self.agent.state_dict(), dims=agent_dims(self.agent),
             buffer=self.buffer.state_dict() if self.cfg.save_buffer else None,
             step=self.step, episode=self.episode, rows=self.rows, recent_costs=self.recent_costs, wall_s=self.wall_s,
+            recent_det_costs=self.recent_det_costs, env_episodes=self.env_episodes,
             next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state,
             torch_rng=torch.get_rng_state(), env_rngs=[e.unwrapped.np_random.bit_generator.state for e in self.envs],
             config=asdict(self.cfg)))
@@ -103,13 +108,22 @@ class Trainer:
         return self._wall_before + time.perf_counter() - self._t_start
 
     # ------------------------------------------------------------------ loop
+    def _deterministic(self, i: int) -> bool:
+        """Whether env i's current episode acts with the policy's mean action."""
+        k = self.cfg.deterministic_every
+        return k > 0 and self.env_episodes[i] % k == k - 1
+
     def _actions(self, flat: list[tuple]) -> np.ndarray:
         """Normalised actions (N, A) in [-1, 1] (what the buffer stores) for N adapted observations."""
         n = len(flat)
         if self.step < self.cfg.start_steps:
             return self.rng.uniform(-1.0, 1.0, size=(n,) + self.act_low.shape).astype(np.float32)
         stack = lambda i: None if flat[0][i] is None else np.stack([f[i] for f in flat])  # noqa: E731
-        return self.agent.act_batch(stack(0), stack(1), stack(2))
+        acts = self.agent.act_batch(stack(0), stack(1), stack(2))
+        det = [i for i in range(n) if self._deterministic(i)]
+        if det:
+            acts[det] = self.agent.act_batch(stack(0), stack(1), stack(2), deterministic=True)[det]
+        return acts
 
     def _warm_start(self) -> None:
         """Before step 0: the actor of ``init_policy``; then BC of the actor and critic-only
@@ -174,8 +188,10 @@ class Trainer:
                     updates += cfg.updates_per_step * n
                 if ended:
                     for i in ended:
-                        self._end_episode(eps[i], last, updates / max(t_updates, 1e-9), bar)
+                        self._end_episode(eps[i], last, updates / max(t_updates, 1e-9), bar,
+                                          deterministic=self._deterministic(i) and self.step > cfg.start_steps)
                         eps[i] = EpisodeStats()
+                        self.env_episodes[i] += 1
                     if self.eval_env is not None and self.step >= self._next_eval:
                         self._evaluate()
                         self._next_eval += cfg.eval_every
@@ -201,23 +217,27 @@ class Trainer:
         n_demo = int(round(cfg.batch_size * cfg.demo_fraction)) if self.demos is not None else 0
         for _ in range(n):
             batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng, self.agent.device)
-            last = self.agent.update(batch, self.step, n_demo=n_demo)
+            last = self.agent.update(batch, self.step, actor=self.step >= cfg.actor_update_after, n_demo=n_demo)
         return last, time.perf_counter() - t0
 
-    def _end_episode(self, ep: EpisodeStats, last: dict, ups: float, bar) -> None:
+    def _end_episode(self, ep: EpisodeStats, last: dict, ups: float, bar, deterministic: bool = False) -> None:
         self.episode += 1
         self.recent_costs = (self.recent_costs + [ep.cost_per_step])[-20:]
         self.agent.episode_cost = float(np.mean(self.recent_costs))
+        if deterministic:
+            self.recent_det_costs = (self.recent_det_costs + [ep.cost_per_step])[-5:]
+            self.agent.deterministic_cost = float(np.mean(self.recent_det_costs))
         row = dict(kind="train", step=self.step, episode=self.episode, wall_s=self.wall_s, ret=ep.ret, ep_cost=ep.cost,
                    ep_cost_per_step=ep.cost_per_step, ep_energy=ep.energy, ep_work=ep.work, ep_len=ep.steps,
-                   success=float(ep.success), lam=self.agent.lam, theta=self.agent.budget(self.step),
+                   success=float(ep.success), deterministic=float(deterministic), lam=self.agent.lam,
+                   theta=self.agent.budget(self.step),
                    alpha=self.agent.alpha, updates_per_s=ups,
                    **{k: v for k, v in last.items() if k.startswith("loss_") or k in ("cost_estimate", "q_reward")})
         self.log.add(row, "train")
         bar.set_postfix(ret=f"{ep.ret:.1f}", succ=int(ep.success), lam=f"{self.agent.lam:.3f}")
 
     def _evaluate(self) -> dict:
-        res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes, seed=10_000 + self.step)
+        res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes, seed=self.cfg.eval_seed)
         self.log.add(dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s,
                           **{f"eval_{k}": v for k, v in res.items()}), "eval")
         return res
