@@ -100,7 +100,14 @@ def test_negative_opening_joint_gets_a_hint(tmp_path):
     (tmp_path / "neg.xml").write_text(MJCF.replace('range="0 1.8"', 'range="-1.8 0"'))
     with pytest.raises(ValueError, match="opens towards negative q: use a negative target"):
         load_custom_object(write_object(tmp_path, mjcf="neg.xml"))
-    assert load_custom_object(write_object(tmp_path, mjcf="neg.xml", target=-0.9)).target == -0.9
+    obj = load_custom_object(write_object(tmp_path, mjcf="neg.xml", target=-0.9, init_range=[-0.05, 0.0]))
+    # presented as opening towards positive q: axis reversed, target and init_range negated
+    assert obj.target == 0.9 and obj.init_range == (0.0, 0.05) and obj.params["flipped"]
+    env = OpenDoorEnv(objects=[obj])
+    env.reset(seed=0)
+    m = env.scene.model
+    assert m.jnt_range[env.scene.obj_joint].tolist() == [0.0, 1.8]
+    assert m.jnt_axis[env.scene.obj_joint].tolist() == [0.0, 0.0, 1.0]  # the file's 0 0 -1, reversed
 
 
 def test_grasp_site_pointing_out_of_the_part_is_refused(tmp_path):
@@ -171,3 +178,10 @@ def test_cli_takes_custom_objects(tmp_path, capsys):
     assert ev["objects"] == [desc] and ev["episodes"][0]["object"] == "custom:flap"
     assert main(["demo", "--object", desc, "--episodes", "1", "--out", str(tmp_path / "demo")]) == 2  # needs --task
     assert "one task" in capsys.readouterr().err
+
+
+def test_oracle_opens_a_flipped_joint(tmp_path):
+    (tmp_path / "neg.xml").write_text(MJCF.replace('axis="0 0 -1" range="0 1.8"', 'axis="0 0 1" range="-1.8 0"'))
+    env = OpenDoorEnv(objects=[load_custom_object(write_object(tmp_path, mjcf="neg.xml", target=-0.9))], split="test")
+    results = [run_episode(env, ScriptedOracle(), seed=s) for s in range(3)]
+    assert sum(r.success for r in results) >= 2, results

@@ -30,7 +30,7 @@ def tiny_experiment(path: Path, **kw) -> Path:
 
 
 def test_shipped_configs_load_and_bad_configs_fail_clearly(tmp_path):
-    for name in ("paper", "cpu", "cpu-scratch"):
+    for name in ("paper", "cpu", "cpu-scratch", "cpu-scratch-long", "cpu-long"):
         exp = load_experiment(ROOT / "configs" / f"{name}.json")
         assert exp.trials() and all(exp.train_config(*t, demos="d").steps > 0 for t in exp.trials())
     paper = load_experiment(ROOT / "configs" / "paper.json")

@@ -27,7 +27,10 @@ source makes visual-only (contype = conaffinity = 0) stay visual-only (rendered 
 labelled, never touched); every other geom collides with the robot. The description is
 checked against the compiled model: the target must be non-zero and inside the joint's
 range (a joint that opens towards negative q needs a negative target), ``init_range``
-inside the range, and the grasp site's z axis must point into the part.
+inside the range, and the grasp site's z axis must point into the part. A negative
+target is normalised away: the joint's axis is reversed (range, init_range and target
+negated), so that every object presents opening (or turning) as positive q to the task
+and to the policies (``params['flipped']`` records it).
 """
 
 from __future__ import annotations
@@ -114,18 +117,33 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     init = tuple(float(x) for x in desc.get("init_range", (0.0, 0.0)))
     if len(init) != 2 or init[0] > init[1]:
         raise ValueError(f"custom object: init_range must be [low, high] with low <= high, got {list(init)}")
+    target = float(desc["target"])
+    flipped = target < 0
+    if flipped:  # one convention for every object: opening (or the turn) is positive q
+        target, init = _flip_joint(joint, target, init)
     obj = ArticulatedObject(name=f"custom:{desc.get('name', mjcf.stem)}", category="custom", spec=spec,
-                            joint=desc["joint"], target=float(desc["target"]),
+                            joint=desc["joint"], target=target,
                             relative_target=bool(desc.get("relative_target", False)), init_range=init,
                             parts=parts, grasp_site=grasp, params={"mjcf": str(mjcf)},
                             part=desc.get("target_part"))
     root_pos, root_quat = _check_against_model(obj, mjcf)
-    obj.params.update(root_pos=root_pos, root_quat=root_quat)
+    obj.params.update(root_pos=root_pos, root_quat=root_quat, flipped=flipped)
     # Two objects of one MJCF file (a cabinet's two doors) differ in joint, target, parts...
     digest = json.dumps(dict(mjcf=str(mjcf.resolve()), **{k: v for k, v in desc.items() if k != "mjcf"}),
                         sort_keys=True, default=str)
     obj.uid = hashlib.sha1(digest.encode()).hexdigest()[:12]
     return obj
+
+
+def _flip_joint(joint, target: float, init: tuple[float, float]) -> tuple[float, tuple[float, float]]:
+    """Present a joint that opens towards negative q as one that opens towards positive q:
+    the same motion about (along) the reversed axis. Returns the target and init_range in
+    the flipped coordinate."""
+    joint.axis = [-float(a) for a in joint.axis]
+    lo, hi = (float(x) for x in joint.range)
+    joint.range = [-hi, -lo]
+    joint.ref, joint.springref = -float(joint.ref), -float(joint.springref)
+    return -target, (-init[1], -init[0])
 
 
 def _check_against_model(obj: ArticulatedObject, mjcf: Path) -> tuple[list[float], list[float]]:
