@@ -38,6 +38,21 @@ def atomic_write_json(path: str | Path, obj) -> Path:
     return atomic_write_bytes(path, (json.dumps(obj, indent=2, default=_json_default) + "\n").encode())
 
 
+def atomic_write_csv(path: str | Path, rows: list[dict], fieldnames: list[str] | None = None) -> Path | None:
+    """Rows (dicts) as a CSV file, atomically; columns ``fieldnames`` (default: the first
+    row's keys). Nothing is written for no rows."""
+    import csv
+    import io
+
+    if not rows:
+        return None
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=fieldnames or list(rows[0]))
+    w.writeheader()
+    w.writerows(rows)
+    return atomic_write_bytes(path, buf.getvalue().encode())
+
+
 def write_video(path: str | Path, frames: list[np.ndarray], fps: int = 20) -> Path:
     """Write frames (H, W, 3) uint8 as a video (format from the suffix, e.g. .mp4), atomically."""
     import imageio.v2 as imageio

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..common.io import atomic_write_bytes
+from ..common.io import atomic_write_bytes, atomic_write_csv
 from ..envs import TASK_NAMES
 from ..rl.config import METHODS
 from .grid import INITS, parse_trial_dir
@@ -142,16 +142,6 @@ def _curve_rows(trials: list[dict]) -> list[dict]:
                                 wall_s=_f(r.get("wall_s")), success_rate=_f(r["eval_success_rate"]),
                                 ret=_f(r["eval_ret"]), energy=_f(r["eval_energy"])))
     return out
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    if not rows:
-        return
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_bytes(path, buf.getvalue().encode())
 
 
 def _save(fig, path: Path) -> None:
@@ -296,8 +286,8 @@ def report(runs: str | Path, out: str | Path | None = None, perception: str | Pa
         md += "\n\nUnfinished trials (not in the tables): " + ", ".join(unfinished) + "\n"
     atomic_write_bytes(out / "tables.md", md.encode())
     atomic_write_bytes(out / "tables.tex", tex.encode())
-    _write_csv(out / "summary.csv", rows)
-    _write_csv(out / "curves.csv", _curve_rows(trials))
+    atomic_write_csv(out / "summary.csv", rows)
+    atomic_write_csv(out / "curves.csv", _curve_rows(trials))
     figs = figures(trials, out)
     return dict(out=str(out), trials=len(trials), finished=len(trials) - len(unfinished),
                 files=[str(out / n) for n in ("tables.md", "tables.tex", "summary.csv", "curves.csv")]

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..common.io import atomic_write_bytes, atomic_write_json
+from ..common.io import atomic_write_bytes, atomic_write_csv, atomic_write_json
 from ..common.seeding import seed_everything
 from ..envs.base import REWARD_VERSION
 from ..envs.oracle import ScriptedOracle
@@ -177,15 +177,5 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
                                               obs_dim=int(arrays["obs"].shape[1]),
                                               energy_beta=float(env.unwrapped.cfg.energy_beta),
                                               reward_version=REWARD_VERSION, reward=asdict(env.unwrapped.cfg.reward)))
-    _write_csv(out / "progress.csv", history)
+    atomic_write_csv(out / "progress.csv", history)
     return dict(out=str(out), best_iteration=best[1], history=history)
-
-
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    import csv
-
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write_bytes(path, buf.getvalue().encode())

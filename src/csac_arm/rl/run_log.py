@@ -4,13 +4,11 @@ TensorBoard (``tb/``) as it comes."""
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
-from ..common.io import atomic_write_bytes
+from ..common.io import atomic_write_csv
 
 FIRST_COLUMNS = ("kind", "step", "episode", "wall_s")
 
@@ -44,11 +42,5 @@ class RunLog:
         return next((r for r in reversed(self.rows) if r["kind"] == kind), None)
 
     def write_csv(self) -> None:
-        if not self.rows:
-            return
         keys = sorted({k for r in self.rows for k in r}, key=lambda k: (k not in FIRST_COLUMNS, k))
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=keys)
-        w.writeheader()
-        w.writerows(self.rows)
-        atomic_write_bytes(self.out / "progress.csv", buf.getvalue().encode())
+        atomic_write_csv(self.out / "progress.csv", self.rows, keys)
