@@ -185,3 +185,18 @@ def test_oracle_opens_a_flipped_joint(tmp_path):
     env = OpenDoorEnv(objects=[load_custom_object(write_object(tmp_path, mjcf="neg.xml", target=-0.9))], split="test")
     results = [run_episode(env, ScriptedOracle(), seed=s) for s in range(3)]
     assert sum(r.success for r in results) >= 2, results
+
+
+def test_grasp_site_closing_axis_takes_one_sign(tmp_path):
+    """x (the fingers' closing axis) of the procedural sites is +y or +z of the object
+    frame; a site given with the other sign is turned about its z axis at load."""
+    (tmp_path / "sign.xml").write_text(MJCF.replace('quat="0.5 0.5 0.5 0.5"', 'quat="0.5 -0.5 0.5 -0.5"'))  # x = -y
+    for name in ("flap.xml", "sign.xml"):
+        obj = load_custom_object(write_object(tmp_path, mjcf=name))
+        env = OpenDoorEnv(objects=[obj])
+        env.reset(seed=0)
+        rot = env.data.site_xmat[env.scene.grasp_site].reshape(3, 3)
+        root = env.data.xmat[env.scene.root_body].reshape(3, 3)
+        x, z = root.T @ rot[:, 0], root.T @ rot[:, 2]
+        assert x[1] == pytest.approx(1.0, abs=1e-6) and z[0] == pytest.approx(1.0, abs=1e-6), (name, x, z)
+    assert obj.params.get("site_flipped")

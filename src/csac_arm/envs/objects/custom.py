@@ -30,7 +30,8 @@ range (a joint that opens towards negative q needs a negative target), ``init_ra
 inside the range, and the grasp site's z axis must point into the part. A negative
 target is normalised away: the joint's axis is reversed (range, init_range and target
 negated), so that every object presents opening (or turning) as positive q to the task
-and to the policies (``params['flipped']`` records it).
+and to the policies (``params['flipped']`` records it). Likewise the grasp site's closing
+axis (x) is turned to the procedural objects' sign (+y or +z of the object frame).
 """
 
 from __future__ import annotations
@@ -186,6 +187,17 @@ def _check_against_model(obj: ArticulatedObject, mjcf: Path) -> tuple[list[float
                 raise ValueError(f"custom object {mjcf.name}: grasp_site {obj.grasp_site!r} has its z axis pointing "
                                  f"out of the part (z = {np.round(z, 3).tolist()}); its z axis is the approach "
                                  f"direction into the part: rotate the site by 180 degrees about x")
+        # The fingers' closing axis (x) has two equivalent signs for the symmetric gripper;
+        # the procedural objects' is +y or +z of the object frame. Take that one, so that
+        # the part's orientation in the observation follows one convention.
+        x = data.site_xmat[s].reshape(3, 3)[:, 0]
+        if x[1] + x[2] < 0:
+            flipped = np.empty(4)
+            mujoco.mju_mulQuat(flipped, model.site_quat[s], np.array([0.0, 0.0, 0.0, 1.0]))  # 180 deg about z
+            site = obj.spec.site(obj.grasp_site)
+            site.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+            site.quat = flipped.tolist()
+            obj.params["site_flipped"] = True
     return model.body_pos[1].tolist(), model.body_quat[1].tolist()
 
 
