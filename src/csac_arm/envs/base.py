@@ -241,7 +241,8 @@ class ArmTaskEnv(gym.Env):
         terminated = bool(ev["success"] and cfg.terminate_on_success)
         terms["success"] = float(1 + cfg.max_steps - self._steps) if terminated else 0.0
         w = cfg.reward
-        reward = sum(w.shaping[k] * terms[k] for k in w.shaping) + w.success * terms["success"]
+        shaping = w.shaping
+        reward = sum(shaping[k] * terms[k] for k in shaping) + w.success * terms["success"]
         self._needs_reset = terminated or truncated
         self._last_obs = self._observe()
         info = dict(cost=cfg.energy_beta * energy, energy=energy, work=work, reward_terms=terms,

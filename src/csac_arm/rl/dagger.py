@@ -139,13 +139,12 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
         raise ValueError("DAgger here trains flat-observation students: obs 'state' or a '-frozen' kind")
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), tc.agent, total_steps=tc.steps)
     opt = torch.optim.Adam(agent.actor.parameters(), lr=cfg.lr)
-    obs_rows, labels, trans = [], [], {k: [] for k in ("obs", "act", "reward", "cost", "next_obs", "done")}
+    labels, trans = [], {k: [] for k in ("obs", "act", "reward", "cost", "next_obs", "done")}
     history, best, t0 = [], None, time.perf_counter()
     for it in range(cfg.iterations):
         policy = _Labelled(ScriptedOracle(phase_from_state=True), AgentPolicy(agent, adapt), 0.5 ** it, cfg.noise, rng)
 
         def record(o, a, r, nxt, term, info):
-            obs_rows.append(adapt(o)[0])
             for k, v in zip(trans, (adapt(o)[0], a, r, info["cost"], adapt(nxt)[0], term)):
                 trans[k].append(v)
 
@@ -153,7 +152,7 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
         for _ in tqdm(range(cfg.episodes), desc=f"dagger {tc.task} it{it}", unit="ep", disable=not progress):
             succ.append(run_episode(env, policy, seed=int(rng.integers(2**31)), on_step=record).success)
         labels.extend(policy.labels)
-        x, y = np.stack(obs_rows).astype(np.float32), np.stack(labels).astype(np.float32)
+        x, y = np.stack(trans["obs"]).astype(np.float32), np.stack(labels).astype(np.float32)
         updates = max(cfg.min_updates, math.ceil(cfg.epochs * len(x) / cfg.batch_size))
         mse = regress(agent, x, y, updates, cfg.batch_size, rng, opt)
         val = evaluate(AgentPolicy(agent, adapt), val_env, cfg.val_episodes, seed=VALIDATION_SEED)

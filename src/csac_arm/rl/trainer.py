@@ -118,11 +118,13 @@ class Trainer:
         n = len(flat)
         if self.step < self.cfg.start_steps:
             return self.rng.uniform(-1.0, 1.0, size=(n,) + self.act_low.shape).astype(np.float32)
-        stack = lambda i: None if flat[0][i] is None else np.stack([f[i] for f in flat])  # noqa: E731
-        acts = self.agent.act_batch(stack(0), stack(1), stack(2))
+        def stack(rows) -> list:  # (vector, points, mask) of the given envs, batched
+            return [None if flat[0][k] is None else np.stack([flat[j][k] for j in rows]) for k in range(3)]
+
+        acts = self.agent.act_batch(*stack(range(n)))
         det = [i for i in range(n) if self._deterministic(i)]
-        if det:
-            acts[det] = self.agent.act_batch(stack(0), stack(1), stack(2), deterministic=True)[det]
+        if det:  # the mean action for the envs in a deterministic episode, computed for them only
+            acts[det] = self.agent.act_batch(*stack(det), deterministic=True)
         return acts
 
     def _warm_start(self) -> None:
