@@ -20,7 +20,10 @@ def test_oracle_solves_heldout_instances(task, need):
             assert r.steps_to_success <= 100 and r.energy > 0
 
 
-def test_oracle_in_ee_delta_mode():
-    env = make_env("open-drawer", split="test", control_mode="ee_delta")
-    results = [run_episode(env, ScriptedOracle(), seed=200 + s) for s in range(4)]
-    assert sum(r.success for r in results) >= 2, [(r.object, r.progress) for r in results]
+@pytest.mark.parametrize("task", ["open-door", "open-drawer", "turn-valve"])
+def test_oracle_in_ee_delta_mode(task):
+    # Through the mink IK (issue 15) the oracle solves every task in ee_delta too; with the
+    # old one-step DLS it got 10-24 % of doors.
+    env = make_env(task, split="test", control_mode="ee_delta")
+    results = [run_episode(env, ScriptedOracle(), seed=200 + s) for s in range(5)]
+    assert sum(r.success for r in results) >= 4, [(r.object, r.progress) for r in results]

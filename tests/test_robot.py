@@ -6,7 +6,7 @@ import pytest
 
 from csac_arm.common.config import TaskConfig
 from csac_arm.envs import OpenDrawerEnv, robot
-from csac_arm.envs.kinematics import solve_ik, tool_rotation
+from csac_arm.envs.kinematics import ArmIK, tool_rotation
 
 CHAIN = (0.34260487 + 0.23743878 + 0.15549959 + 0.22044633 + 0.14512568 + 0.25090877)
 
@@ -96,10 +96,58 @@ def test_ik_reaches_a_pose(env):
     m, sc = env.scene.model, env.scene
     d = mujoco.MjData(m)
     d.qpos[sc.arm_qpos] = robot.HOME_QPOS
+    d.qpos[sc.obj_qpos] = m.jnt_range[sc.obj_joint][1] + 0.1  # the object's joint outside its range: not the IK's business
     target = np.array([0.8, 0.1, 0.35])  # wrist 0.52 m from the shoulder: reachable
     rot = tool_rotation(np.array([1.0, 0, -0.8]), np.array([0, 1.0, 0]))
     lim = robot.joint_limits()
-    q, pos_err, rot_err = solve_ik(m, d, sc.tcp_site, sc.arm_qpos, sc.arm_dof, target, rot, lim.lower, lim.upper,
-                                   iters=200, rest=robot.HOME_QPOS, rest_gain=0.02)
+    ik = ArmIK(m, sc.tcp_site, sc.arm_qpos, sc.arm_dof, lim.lower, lim.upper)
+    q, pos_err, rot_err = ik.solve(d.qpos, target, rot, posture=robot.HOME_QPOS, iters=200)
     assert pos_err < 1e-3 and rot_err < 1e-2
     assert np.all(q >= lim.lower) and np.all(q <= lim.upper)
+    d.qpos[sc.arm_qpos] = q
+    mujoco.mj_kinematics(m, d)
+    assert np.linalg.norm(d.site_xpos[sc.tcp_site] - target) < 1e-3  # the IK's own data agrees with a fresh FK
+
+
+def test_ik_step_keeps_its_limits_and_the_objects_joint(env):
+    """One QP: every arm joint moves at most max_step, stays inside its limits (a joint at
+    its limit is not pushed past it), and no other dof moves."""
+    m, sc = env.scene.model, env.scene
+    lim = robot.joint_limits()
+    ik = ArmIK(m, sc.tcp_site, sc.arm_qpos, sc.arm_dof, lim.lower, lim.upper)
+    qpos = env.data.qpos.copy()
+    qpos[sc.arm_qpos[0]] = lim.upper[0]  # joint 1 at its upper limit
+    ik.configuration.update(qpos)
+    start = ik.tool_pose()[0]
+    far = start + np.array([0.0, 0.4, 0.2])
+    dq = ik.step(qpos, far, None, posture=robot.HOME_QPOS, max_step=0.05)
+    assert dq.shape == (7,) and np.abs(dq).max() <= 0.05 + 1e-9 and np.abs(dq).max() > 0.04
+    assert qpos[sc.arm_qpos[0]] + dq[0] <= lim.upper[0] + 1e-9
+    qpos[sc.arm_qpos] += dq
+    ik.configuration.update(qpos)
+    assert np.linalg.norm(ik.tool_pose()[0] - far) < np.linalg.norm(start - far) - 0.02
+    # From outside a limit the QP is still feasible and moves the joint back in.
+    qpos[sc.arm_qpos[0]] = lim.upper[0] + 0.03
+    dq = ik.step(qpos, far, None, max_step=0.05)
+    assert dq[0] <= -0.03 + 1e-9
+
+
+def test_ee_delta_zero_action_holds_the_commanded_pose():
+    """ee_delta moves the commanded tool pose (the joint targets' FK): a zero action leaves it
+    where it is (only the posture task's null-space pull moves the joints), so the tool
+    settles instead of drifting."""
+    env = OpenDrawerEnv(control_mode="ee_delta", config=TaskConfig(pose_x=(1.5, 1.5)))
+    env.reset(seed=1)
+
+    def commanded_tool():
+        q = env.data.qpos.copy()
+        q[env.scene.arm_qpos] = env.joint_targets
+        env.ik.configuration.update(q)
+        return env.ik.tool_pose()
+
+    p0, r0 = commanded_tool()
+    for _ in range(5):
+        env.step(np.zeros(7))
+    p1, r1 = commanded_tool()
+    assert np.linalg.norm(p1 - p0) < 1e-3 and np.abs(r1 - r0).max() < 1e-2
+    assert np.linalg.norm(env.data.site_xpos[env.scene.tcp_site] - p1) < 5e-3

@@ -77,11 +77,15 @@ class TaskConfig:
     """ee_delta mode: an action of 1 moves the tool target by this many metres per step."""
     ee_max_rot_delta: float = 0.1
     """ee_delta mode: an action of 1 rotates the tool target by this many radians per step."""
-    ik_damping: float = 0.05
-    """Damping lambda of the env's one-step damped least-squares IK (ee_delta mode)."""
-    ik_solve_damping: float = 0.03
-    """Damping of the iterative IK solves (``kinematics.solve_ik``: the oracle's grasp plans
-    and tracking), which converge over many steps and need less damping than one DLS step."""
+    ik_damping: float = 1e-4
+    """Levenberg-Marquardt damping of the IK's QP (``kinematics.ArmIK``: ee_delta mode, the
+    oracle's plans and tracking): keeps the step bounded near singularities."""
+    ik_orientation_cost: float = 0.3
+    """Weight of the tool's orientation error (rad) against its position error (m) in the IK."""
+    ik_posture_cost: float = 1e-2
+    """Weight of the IK's posture task (the 7 arm joints towards a nominal configuration:
+    the home pose in ee_delta mode, the planned one in the oracle). Light, so that it acts
+    mostly in the tool task's null space; 0 turns it off."""
     arm_init_noise: float = 0.05
     """Uniform noise (rad) added to each joint of the home configuration at reset."""
     image_height: int = 144
@@ -113,7 +117,8 @@ class TaskConfig:
             "ee_max_pos_delta": self.ee_max_pos_delta > 0,
             "ee_max_rot_delta": self.ee_max_rot_delta > 0,
             "ik_damping": self.ik_damping > 0,
-            "ik_solve_damping": self.ik_solve_damping > 0,
+            "ik_orientation_cost": self.ik_orientation_cost > 0,
+            "ik_posture_cost": self.ik_posture_cost >= 0,
             "arm_init_noise": self.arm_init_noise >= 0,
             "image_height": self.image_height > 0,
             "image_width": self.image_width > 0,

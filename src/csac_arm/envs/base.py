@@ -87,10 +87,12 @@ class ArmTaskEnv(gym.Env):
         self._objects = list(objects) if objects is not None else None
         self._instance_ids = list(instance_ids) if instance_ids is not None else None
         self.limits = robot.joint_limits()
-        self._scenes: OrderedDict[str, tuple[Scene, mujoco.MjData]] = OrderedDict()
+        self._scenes: OrderedDict[str, tuple[Scene, mujoco.MjData, kinematics.ArmIK]] = OrderedDict()
         self._renderers: OrderedDict[tuple[str, str], PartCamera | mujoco.Renderer] = OrderedDict()
         self.scene: Scene | None = None
         self.data: mujoco.MjData | None = None
+        self.ik: kinematics.ArmIK | None = None
+        """The scene's IK (ee_delta steps; the oracle plans with it too)."""
 
         n_act = 8 if control_mode == "joint_delta" else 7
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
@@ -130,13 +132,16 @@ class ArmTaskEnv(gym.Env):
         if obj.scene_key in self._scenes:
             self._scenes.move_to_end(obj.scene_key)
         else:
-            scene = compile_scene(obj, self.cfg)
-            self._scenes[obj.scene_key] = (scene, mujoco.MjData(scene.model))
+            scene, cfg = compile_scene(obj, self.cfg), self.cfg
+            ik = kinematics.ArmIK(scene.model, scene.tcp_site, scene.arm_qpos, scene.arm_dof, self.limits.lower,
+                                  self.limits.upper, orientation_cost=cfg.ik_orientation_cost,
+                                  posture_cost=cfg.ik_posture_cost, damping=cfg.ik_damping)
+            self._scenes[obj.scene_key] = (scene, mujoco.MjData(scene.model), ik)
             while len(self._scenes) > _SCENE_CACHE:
                 old, _ = self._scenes.popitem(last=False)
                 for key in [k for k in self._renderers if k[0] == old]:
                     self._renderers.pop(key).close()
-        self.scene, self.data = self._scenes[obj.scene_key]
+        self.scene, self.data, self.ik = self._scenes[obj.scene_key]
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -188,24 +193,29 @@ class ArmTaskEnv(gym.Env):
         return np.clip(a, -1.0, 1.0)
 
     def _arm_targets(self, a: np.ndarray) -> tuple[np.ndarray, float]:
-        """Joint targets (7,) and the finger target (m) for a clipped action."""
+        """Joint targets (7,) and the finger target (m) for a clipped action. Both modes move
+        the *commanded* configuration (the servo targets), as Eq. 33 does: joint_delta by
+        delta joint targets, ee_delta by a delta of the commanded tool pose (the targets' FK)."""
         sc, d, cfg = self.scene, self.data, self.cfg
         qpos = d.qpos[sc.arm_qpos]
         if self.control_mode == "joint_delta":
             target = self._q_target + cfg.max_joint_delta * a[:7]  # Eq. 33: delta target joint positions
             grip = a[7]
         else:
-            dq = self._ee_delta_dq(a[:3] * cfg.ee_max_pos_delta, a[3:6] * cfg.ee_max_rot_delta)
-            peak = np.max(np.abs(dq)) / cfg.max_joint_delta
-            target = qpos + (dq / peak if peak > 1.0 else dq)
+            target = self._q_target + self._ee_delta_dq(a[:3] * cfg.ee_max_pos_delta, a[3:6] * cfg.ee_max_rot_delta)
             grip = a[6]
         target = np.clip(target, qpos - cfg.max_target_lead, qpos + cfg.max_target_lead)
         target = np.clip(target, self.limits.lower, self.limits.upper)
         return target, robot.FINGER_TRAVEL * (1.0 - (grip + 1.0) / 2.0)  # -1 open, +1 closed
 
     def _ee_delta_dq(self, dpos: np.ndarray, drot: np.ndarray) -> np.ndarray:
-        sc, d = self.scene, self.data
-        return kinematics.dls_step(sc.model, d, sc.tcp_site, sc.arm_dof, dpos, drot, self.cfg.ik_damping)
+        """The change of the joint targets that moves the commanded tool pose by (dpos, world
+        frame; drot, a rotation vector): one IK QP at the targets, each joint moving at most
+        ``max_joint_delta`` (joint_delta's cap), the wrist's redundancy pulled lightly
+        towards the home posture."""
+        commanded = self.data.qpos.copy()
+        commanded[self.scene.arm_qpos] = self._q_target
+        return self.ik.step_tool(commanded, dpos, drot, posture=robot.HOME_QPOS, max_step=self.cfg.max_joint_delta)
 
     def step(self, action):
         if self._needs_reset:

@@ -1,11 +1,14 @@
-"""Damped least-squares inverse kinematics of the tool centre point.
+"""Inverse kinematics of the tool centre point, the project's one IK: a differential-IK
+QP per step on mink (frame task, posture task, joint-position and per-step limits).
 
-Used by the ``ee_delta`` control mode (one step per control step) and by the scripted
-oracle. Works on any MjData, so planners can iterate on a scratch copy.
+Used by the ``ee_delta`` control mode (one step per control step), by the scripted
+oracle (plans and tracking) and by the perception data generator (camera poses).
 """
 
 from __future__ import annotations
 
+import daqp
+import mink
 import mujoco
 import numpy as np
 
@@ -19,57 +22,124 @@ def orientation_error(r_des: np.ndarray, r_cur: np.ndarray) -> np.ndarray:
     return vel
 
 
-def dls_step(model: mujoco.MjModel, data: mujoco.MjData, site_id: int, dof_ids: np.ndarray,
-             pos_err: np.ndarray, rot_err: np.ndarray | None, damping: float,
-             rest: np.ndarray | None = None) -> np.ndarray:
-    """One damped least-squares step dq (len(dof_ids),) reducing the site pose error.
+SOLVE_PATIENCE, SOLVE_PROGRESS = 4, 0.9  # a solve has stalled when 4 steps shrank its error by less than a tenth
 
-    ``data`` must have up-to-date kinematics (mj_kinematics + mj_comPos, or mj_forward).
-    With ``rot_err=None`` only the position is controlled.
-    dq = J^T (J J^T + damping^2 I)^-1 e, plus, when ``rest`` (a joint-space step
-    towards a preferred posture) is given, its projection on J's null space.
+
+class ArmIK:
+    """Differential IK of the tool centre point on mink: each step one QP over the arm's
+    joint change dq,
+
+        min  ||W_f (J dq - e_tool)||^2 + ||W_p (dq - (q_posture - q))||^2 + damping ||dq||^2
+        s.t. arm joint-position limits, |dq_i| <= max_step,
+
+    with a frame task on the tool site (position and orientation) and a posture task on
+    the 7 arm joints that, being light, mostly acts in the frame task's null space (the
+    wrist's redundancy). ``step`` is one such QP (the ``ee_delta`` control mode);
+    ``solve`` iterates it to convergence (the oracle's plans and tracking, camera poses).
+    Owns its own MjData (mink's Configuration), so it never disturbs the env's.
     """
-    jacp = np.zeros((3, model.nv))
-    jacr = np.zeros((3, model.nv))
-    mujoco.mj_jacSite(model, data, jacp, jacr, site_id)
-    if rot_err is None:
-        jac, err = jacp[:, dof_ids], pos_err
-    else:
-        jac = np.vstack([jacp[:, dof_ids], jacr[:, dof_ids]])
-        err = np.concatenate([pos_err, rot_err])
-    inv = np.linalg.solve(jac @ jac.T + damping**2 * np.eye(len(err)), np.eye(len(err)))
-    dq = jac.T @ (inv @ err)
-    if rest is not None:
-        dq += rest - jac.T @ (inv @ (jac @ rest))
-    return dq
 
+    def __init__(self, model: mujoco.MjModel, site_id: int, arm_qpos: np.ndarray, arm_dof: np.ndarray,
+                 lower: np.ndarray, upper: np.ndarray, orientation_cost: float = 0.3,
+                 posture_cost: float = 1e-2, damping: float = 1e-4):
+        self.arm_qpos, self.arm_dof, self.site_id = np.asarray(arm_qpos), np.asarray(arm_dof), site_id
+        self.orientation_cost = orientation_cost
+        self.configuration = mink.Configuration(model)
+        self.frame = mink.FrameTask(site_id, "site", position_cost=1.0, orientation_cost=orientation_cost)
+        cost = np.zeros(model.nv)
+        cost[self.arm_dof] = posture_cost
+        self.posture = mink.PostureTask(model, cost=cost)
+        self.lower, self.upper = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
+        self._no_rows = np.zeros((0, len(self.arm_dof)))
+        self._sense = np.zeros(len(self.arm_dof), dtype=np.int32)
+        self.damping = damping
 
-def solve_ik(model: mujoco.MjModel, data: mujoco.MjData, site_id: int, qpos_ids: np.ndarray,
-             dof_ids: np.ndarray, pos: np.ndarray, rot: np.ndarray | None,
-             lower: np.ndarray, upper: np.ndarray, iters: int = 100, damping: float = 0.05,
-             tol: float = 1e-4, rest: np.ndarray | None = None, rest_gain: float = 0.0
-             ) -> tuple[np.ndarray, float, float]:
-    """Iterate DLS on ``data`` (modified in place) from its current qpos; clamp to limits.
-    With ``rest``, a null-space pull of ``rest_gain`` towards that posture.
+    def tool_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The tool site's (position (3,), rotation (3, 3)) at the last configuration."""
+        d = self.configuration.data
+        return d.site_xpos[self.site_id].copy(), d.site_xmat[self.site_id].reshape(3, 3).copy()
 
-    Returns (q (n,), final position error (m), final orientation error (rad)).
-    """
-    err_norm = np.inf
-    for _ in range(iters):
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        pos_err = pos - data.site_xpos[site_id]
-        rot_err = None if rot is None else orientation_error(rot, data.site_xmat[site_id].reshape(3, 3))
-        err_norm = float(np.linalg.norm(pos_err)) + (0.0 if rot_err is None else 0.1 * float(np.linalg.norm(rot_err)))
-        if err_norm < tol:
-            break
-        pull = None if rest is None else rest_gain * (rest - data.qpos[qpos_ids])
-        dq = dls_step(model, data, site_id, dof_ids, pos_err, rot_err, damping, pull)
-        data.qpos[qpos_ids] = np.clip(data.qpos[qpos_ids] + dq, lower, upper)
-    mujoco.mj_kinematics(model, data)
-    rot_final = 0.0 if rot is None else float(np.linalg.norm(
-        orientation_error(rot, data.site_xmat[site_id].reshape(3, 3))))
-    return data.qpos[qpos_ids].copy(), float(np.linalg.norm(pos - data.site_xpos[site_id])), rot_final
+    def _dq(self, pos: np.ndarray, rot: np.ndarray | None, posture: np.ndarray | None,
+            max_step: float) -> np.ndarray:
+        """One QP at the configuration last set with ``configuration.update``."""
+        c = self.configuration
+        self.frame.set_orientation_cost(0.0 if rot is None else self.orientation_cost)
+        if rot is None:  # position only: the orientation target is the current one, at no cost
+            rot = c.data.site_xmat[self.site_id].reshape(3, 3)
+        self.frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
+        tasks = [self.frame]
+        if posture is not None:
+            target = c.q.copy()
+            target[self.arm_qpos] = posture
+            self.posture.set_target(target)
+            tasks.append(self.posture)
+        # The QP over the arm's dofs only: no task moves the other dofs (fingers, the object's
+        # joint: zero Jacobian columns, zero posture cost), so their rows and columns of H are
+        # the damping alone and they drop out exactly. The limits are then simple bounds,
+        # which daqp takes natively: the joint-position limits and the per-step cap as one box,
+        # clipped so that from outside a limit it still admits the move back in.
+        problem = mink.build_ik(c, tasks, 1.0, self.damping, limits=[])
+        a = self.arm_dof
+        h = np.ascontiguousarray(problem.P[np.ix_(a, a)])
+        f = np.ascontiguousarray(problem.q[a])
+        q = c.q[self.arm_qpos]
+        upper = np.clip(self.upper - q, -max_step, max_step)
+        lower = np.clip(self.lower - q, -max_step, max_step)
+        dq, _, flag, _ = daqp.solve(h, f, self._no_rows, upper, lower, self._sense)
+        if flag < 0:  # infeasible cannot happen with this box (lower <= upper): be loud if it does
+            raise RuntimeError(f"the IK's QP failed (daqp exit flag {flag})")
+        return dq
+
+    def step(self, qpos: np.ndarray, pos: np.ndarray, rot: np.ndarray | None, posture: np.ndarray | None = None,
+             max_step: float = np.inf) -> np.ndarray:
+        """The arm's joint change (7,) that best takes the tool from its pose at ``qpos``
+        (the full qpos) to (pos, rot) in one step, each joint moving at most ``max_step``."""
+        self.configuration.update(qpos)
+        return self._dq(pos, rot, posture, max_step)
+
+    def step_tool(self, qpos: np.ndarray, dpos: np.ndarray, drot: np.ndarray, posture: np.ndarray | None = None,
+                  max_step: float = np.inf) -> np.ndarray:
+        """``step`` towards the tool's pose at ``qpos`` moved by ``dpos`` (world frame) and
+        turned by the rotation vector ``drot`` (world frame)."""
+        self.configuration.update(qpos)
+        pos, rot = self.tool_pose()
+        return self._dq(pos + dpos, axis_rotation_vec(drot) @ rot, posture, max_step)
+
+    def solve(self, qpos: np.ndarray, pos: np.ndarray, rot: np.ndarray | None, posture: np.ndarray | None = None,
+              iters: int = 100, tol: float = 1e-4, max_step: float = 0.3) -> tuple[np.ndarray, float, float]:
+        """Iterate ``step`` from ``qpos`` (the full qpos; the arm's part is the seed) until
+        the tool is within ``tol`` (m + 0.1 * rad) of the pose, or stops getting closer.
+
+        The posture task steers the solve while it is far (which branch of the redundant
+        arm it lands on); once the error stops shrinking (by a tenth over SOLVE_PATIENCE steps) the posture is
+        dropped, because its pull would otherwise hold the tool a millimetre or so off.
+
+        Returns (arm q (7,), final position error (m), final orientation error (rad)).
+        """
+        q = np.array(qpos, dtype=np.float64)
+        c = self.configuration
+        history: list[float] = []
+        for _ in range(iters):
+            c.update(q)
+            pe, re = self._errors(pos, rot)
+            err = pe + 0.1 * re
+            if err < tol:
+                break
+            history.append(err)
+            if len(history) > SOLVE_PATIENCE and err > SOLVE_PROGRESS * history[-1 - SOLVE_PATIENCE]:  # stalled
+                if posture is None:
+                    break
+                posture, history = None, []
+            q[self.arm_qpos] += self._dq(pos, rot, posture, max_step)
+        else:
+            c.update(q)
+            pe, re = self._errors(pos, rot)
+        return q[self.arm_qpos].copy(), pe, re
+
+    def _errors(self, pos: np.ndarray, rot: np.ndarray | None) -> tuple[float, float]:
+        tcp, tcp_rot = self.tool_pose()
+        re = 0.0 if rot is None else float(np.linalg.norm(orientation_error(rot, tcp_rot)))
+        return float(np.linalg.norm(pos - tcp)), re
 
 
 def tool_rotation(approach: np.ndarray, finger_axis: np.ndarray) -> np.ndarray:

@@ -47,6 +47,9 @@ PREGRASP_POSE_TOL = (0.01, 0.05)  # (m, rad): the pregrasp pose counts as reache
 GRASP_REACHED = 0.006  # m: the tool is on the grasp site, start closing
 LEAD_HINGE = 0.15  # rad: how far ahead of the door's or valve's angle the operate pose is carried
 LEAD_SLIDE = 0.04  # m: the same for a drawer
+# ee_delta, doors and valves: the operate action's scale. Its full 2 cm / 0.1 rad per step
+# swings a door twice as fast as joint_delta's joint cap lets it, and the pads slip off.
+EE_OPERATE_SPEED = 0.4
 # Phases read from the state (phase_from_state=True):
 GRIPPED = 0.2  # gripper closed at least this far (action units, -1 open .. +1 closed) with a pad on the part
 APPROACH_LATERAL = 0.02  # m: the tool is on the approach line (off it by less than this)
@@ -60,7 +63,7 @@ class ScriptedOracle:
     """Call ``reset(env)`` after each env reset, then ``act()`` each step."""
 
     def __init__(self, lead: float | None = None, close_steps: int = 4, goal_margin: float = 1.0,
-                 rest_gain: float = 0.3, hold_at: float = 0.96, phase_from_state: bool = False):
+                 hold_at: float = 0.96, phase_from_state: bool = False):
         # phase_from_state: read the phase from the state every step (gripper closure, pads
         # on the part, the tool's pose against the grasp frame) instead of keeping it from
         # step to step, so that the oracle acts sensibly from any state, e.g. one a learner
@@ -69,7 +72,6 @@ class ScriptedOracle:
         self.lead = lead
         self.close_steps = close_steps
         self.goal_margin = goal_margin
-        self.rest_gain = rest_gain  # the IK's null-space pull towards its seed (or the planned posture)
         self.hold_at = hold_at  # progress at which to stop and let the part come to rest
 
     def reset(self, env) -> None:
@@ -167,13 +169,12 @@ class ScriptedOracle:
     # ------------------------------------------------------------------ planning
     def _ik(self, pos: np.ndarray, rot: np.ndarray, seed: np.ndarray, rest: np.ndarray | None = None,
             iters: int = PLAN_IK_ITERS) -> tuple[np.ndarray, bool]:
-        env, sc, s = self.env, self.env.scene, self._scratch
-        s.qpos[:] = env.data.qpos
-        s.qpos[sc.arm_qpos] = seed
+        """IK from ``seed`` with the posture task pulling towards ``rest`` (default: the seed)."""
+        env, sc = self.env, self.env.scene
+        qpos = env.data.qpos.copy()
+        qpos[sc.arm_qpos] = seed
+        q, pe, re = env.ik.solve(qpos, pos, rot, posture=seed if rest is None else rest, iters=iters)
         lim = env.limits
-        q, pe, re = kinematics.solve_ik(sc.model, s, sc.tcp_site, sc.arm_qpos, sc.arm_dof, pos, rot, lim.lower,
-                                        lim.upper, iters=iters, damping=env.cfg.ik_solve_damping,
-                                        rest=seed if rest is None else rest, rest_gain=self.rest_gain)
         margin = np.minimum(q - lim.lower, lim.upper - q)[:6].min()
         return q, bool(pe < IK_POS_TOL and re < IK_ROT_TOL and margin > IK_LIMIT_MARGIN)
 
@@ -263,28 +264,35 @@ class ScriptedOracle:
         """Move the joint targets towards ``q_des``, all joints scaled together so the arm
         follows the straight joint-space line (the one the plan checked for collisions)."""
         env = self.env
-        if env.control_mode == "ee_delta":  # no joint-space moves there: go through the pose
-            s, sc = self._scratch, env.scene
-            s.qpos[sc.arm_qpos] = q_des
-            mujoco.mj_kinematics(sc.model, s)
-            return self._action_to(s.site_xpos[sc.tcp_site].copy(), s.site_xmat[sc.tcp_site].reshape(3, 3).copy(), grip)
+        if env.control_mode == "ee_delta":  # no joint-space moves there: move the commanded tool pose
+            return self._action_to(*self._fk(q_des), grip, self._fk(env.joint_targets))
         a = (q_des - env.joint_targets) / env.cfg.max_joint_delta
         a = a / max(1.0, float(np.max(np.abs(a))))
         return np.concatenate([a, [grip]])
 
-    def _action_to(self, pos: np.ndarray, rot: np.ndarray, grip: float) -> np.ndarray:
-        """ee_delta: the pose error as the action (the env's own IK step)."""
-        env, sc = self.env, self.env.scene
-        d, cfg = env.data, env.cfg
-        pos_err = pos - d.site_xpos[sc.tcp_site]
-        rot_err = kinematics.orientation_error(rot, d.site_xmat[sc.tcp_site].reshape(3, 3))
-        a = np.concatenate([pos_err / cfg.ee_max_pos_delta, rot_err / cfg.ee_max_rot_delta])
+    def _fk(self, q_arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tool pose with the arm at ``q_arm`` (the rest of the state as now)."""
+        s, sc = self._scratch, self.env.scene
+        s.qpos[:] = self.env.data.qpos
+        s.qpos[sc.arm_qpos] = q_arm
+        mujoco.mj_kinematics(sc.model, s)
+        return s.site_xpos[sc.tcp_site].copy(), s.site_xmat[sc.tcp_site].reshape(3, 3).copy()
+
+    def _action_to(self, pos: np.ndarray, rot: np.ndarray, grip: float,
+                   start: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """ee_delta: the move from ``start`` (default: the measured tool pose) to the pose as the
+        action. The env applies it to the commanded pose, so from the measured pose this is the
+        same integral tracking as joint_delta's ``_track`` (no standing error under load)."""
+        cfg = self.env.cfg
+        tcp, tcp_rot = self._tool_frame() if start is None else start
+        rot_err = kinematics.orientation_error(rot, tcp_rot)
+        a = np.concatenate([(pos - tcp) / cfg.ee_max_pos_delta, rot_err / cfg.ee_max_rot_delta])
         a = a / max(1.0, float(np.max(np.abs(a))))  # scaled as a whole: clipping would bend the path
         return np.concatenate([a, [grip]])
 
     def _track(self, pos: np.ndarray, rot: np.ndarray, grip: float, rest: np.ndarray) -> np.ndarray:
         """Go to a tool pose through a short IK solve seeded by the current configuration and
-        pulled towards ``rest``: unlike one DLS step it neither stalls near the wrist's
+        pulled towards ``rest``: unlike one IK step it neither stalls near the wrist's
         singularity nor runs a joint into its limit."""
         if self.env.control_mode == "ee_delta":
             return self._action_to(pos, rot, grip)
@@ -354,7 +362,10 @@ class ScriptedOracle:
         site_pos, site_rot = self._moved_pose(*self._grasp_pose(0.0), delta)
         pos = pos + SITE_BLEND * (site_pos - pos)
         rot = kinematics.axis_rotation_vec(SITE_BLEND * kinematics.orientation_error(site_rot, rot)) @ rot
-        return self._track(pos, rot, 1.0, self._path_config(q + delta))
+        a = self._track(pos, rot, 1.0, self._path_config(q + delta))
+        if self.env.control_mode == "ee_delta" and sc.hinge:
+            a[:6] *= EE_OPERATE_SPEED
+        return a
 
     def act(self, obs=None) -> np.ndarray:
         env = self.env

@@ -83,11 +83,9 @@ class SceneSampler:
         roll = rng.uniform(-0.6, 0.6)
         finger = np.cos(roll) * side + np.sin(roll) * np.cross(approach, side)
         rot = kinematics.tool_rotation(approach, finger)
-        lim = env.limits
         seed = robot.HOME_QPOS + rng.uniform(-0.2, 0.2, size=7)
         d.qpos[sc.arm_qpos] = seed
-        kinematics.solve_ik(m, d, sc.tcp_site, sc.arm_qpos, sc.arm_dof, focus - dist * approach, rot, lim.lower,
-                            lim.upper, iters=60, damping=0.05, rest=seed, rest_gain=0.02)
+        d.qpos[sc.arm_qpos], _, _ = env.ik.solve(d.qpos, focus - dist * approach, rot, posture=seed, iters=60)
 
     @staticmethod
     def _randomise_look(env, rng) -> None:
