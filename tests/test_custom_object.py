@@ -140,9 +140,12 @@ def test_two_objects_of_one_file_get_their_own_scenes(tmp_path):
         'range="0 1.8"/><geom name="panel2" type="box" size="0.01 0.2 0.19" pos="0 0.2 0.2" mass="1"/></body>\n'
         '    </body>\n  </worldbody>')
     (tmp_path / "two.xml").write_text(two)
-    a = load_custom_object(write_object(tmp_path, mjcf="two.xml"))
+    # The two panels occupy the same space (a fixture, not a cabinet): without self_collision
+    # off that is refused (test_overlapping_parts_are_named).
+    a = load_custom_object(write_object(tmp_path, mjcf="two.xml", self_collision=False))
     b = load_custom_object(write_object(tmp_path, mjcf="two.xml", joint="flap2_hinge", grasp_site=None,
-                                        parts={"base": "cabinet", "panel2": "door"}, target_part="door"))
+                                        parts={"base": "cabinet", "panel2": "door"}, target_part="door",
+                                        self_collision=False))
     assert a.name == b.name and a.scene_key != b.scene_key
     env = OpenDoorEnv(objects=[a, b])
     env.reset(seed=0, options=dict(object_index=0))
@@ -200,3 +203,42 @@ def test_grasp_site_closing_axis_takes_one_sign(tmp_path):
         x, z = root.T @ rot[:, 0], root.T @ rot[:, 2]
         assert x[1] == pytest.approx(1.0, abs=1e-6) and z[0] == pytest.approx(1.0, abs=1e-6), (name, x, z)
     assert obj.params.get("site_flipped")
+
+
+STOP = '<body name="stop"><geom name="stop_geom" type="box" size="0.02 0.02 0.1" pos="{x} {y} 0.2"/></body>'
+
+
+def _with_stop(tmp_path, x, y, **overrides):
+    path = write_object(tmp_path, **overrides)
+    (tmp_path / "flap.xml").write_text(MJCF.replace('<body name="panel"', STOP.format(x=x, y=y) + '<body name="panel"'))
+    return path
+
+
+@pytest.mark.parametrize("self_collision", [True, False])
+def test_object_parts_collide_with_each_other(tmp_path, self_collision):
+    """Issue 14 item 9: a static part beside the panel's swing stops it (a contact appears
+    as the panel sweeps through it) unless self_collision is off; parent-child pairs (the
+    panel and its frame) never collide."""
+    import mujoco
+
+    obj = load_custom_object(_with_stop(tmp_path, -0.262, 0.038, self_collision=self_collision))
+    assert obj.params["self_collision"] is self_collision
+    m = obj.spec.copy().compile()
+    d = mujoco.MjData(m)
+    gid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n)  # noqa: E731
+    pair, parent_pair = {gid("panel_geom"), gid("stop_geom")}, {gid("panel_geom"), gid("frame")}
+    hits, parent_hits = [], []
+    for q in np.linspace(0.0, 1.8, 37):
+        d.qpos[0] = q
+        mujoco.mj_forward(m, d)
+        found = [set(c.geom.tolist()) for c in d.contact[: d.ncon]]
+        hits.append(pair in found)
+        parent_hits.append(parent_pair in found)
+    assert any(hits) is self_collision
+    assert not any(parent_hits)
+
+
+def test_overlapping_parts_are_named(tmp_path):
+    with pytest.raises(ValueError, match="overlap.*panel_geom.*stop_geom|overlap.*stop_geom.*panel_geom"):
+        load_custom_object(_with_stop(tmp_path, -0.01, 0.0))
+    load_custom_object(_with_stop(tmp_path, -0.01, 0.0, self_collision=False))  # the user's way out

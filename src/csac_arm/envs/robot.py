@@ -58,6 +58,9 @@ CAMERA_FOVY = 42.0
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 1, 0
 ROBOT_GROUP = 1  # geom group of the robot (the world is group 0): ray casts can skip the robot
 WORLD_CONTYPE, WORLD_CONAFFINITY = 2, 1
+# A custom object's parts also collide with each other (bit 4 on both sides; MuJoCo still
+# skips parent-child pairs), but not with the table.
+SELF_COLLISION_BIT = 4
 
 # Home configuration, solved in the arm's x-z plane by the law of cosines: TCP at
 # (0.55, 0, 0.45) m, tool axis pitched 45 deg below horizontal, fingers closing along y.

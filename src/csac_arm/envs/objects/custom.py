@@ -10,7 +10,8 @@ The object description is a JSON file (or the same fields as keyword arguments):
       "init_range": [0.0, 0.05],         # initial joint position range
       "parts": {"handle_body": "handle", "door_panel": "door", "carcass": "cabinet"},
       "grasp_site": "grasp",             # optional: reach target and oracle grasp frame
-      "target_part": "handle"            # optional: the part class reached and grasped
+      "target_part": "handle",           # optional: the part class reached and grasped
+      "self_collision": true             # optional: the object's parts collide with each other
     }
 
 Keys of ``parts`` are body names (every geom of the body gets the class) or geom names
@@ -24,7 +25,11 @@ oracle is not available.
 
 Third-party assets load as they are: unnamed geoms are named ``<body>_geom<k>``; geoms the
 source makes visual-only (contype = conaffinity = 0) stay visual-only (rendered and
-labelled, never touched); every other geom collides with the robot. The description is
+labelled, never touched); every other geom collides with the robot and, unless
+``self_collision`` is false, with the object's other parts (MuJoCo skips parent-child
+body pairs), so that e.g. a cabinet's door stops against its neighbour and not only at
+its joint limit. Parts that already overlap at the initial joint position are an error
+that names them (overlapping visual hulls are the usual cause). The description is
 checked against the compiled model: the target must be non-zero and inside the joint's
 range (a joint that opens towards negative q needs a negative target), ``init_range``
 inside the range, and the grasp site's z axis must point into the part. A negative
@@ -43,8 +48,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from ..robot import WORLD_CONAFFINITY, WORLD_CONTYPE
+from ..robot import SELF_COLLISION_BIT, WORLD_CONAFFINITY, WORLD_CONTYPE
 from .base import PART_ID, ArticulatedObject
+
+SELF_OVERLAP = 2e-3  # m: parts of an object penetrating deeper than this at the initial position are an error
 
 
 def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedObject:
@@ -66,7 +73,8 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     missing = [k for k in required if k not in desc]
     if missing:
         raise ValueError(f"custom object: missing field(s) {missing}; required: {list(required)}")
-    unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name", "target_part"}
+    unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name", "target_part",
+                           "self_collision"}
     if unknown:
         raise ValueError(f"custom object: unknown field(s) {sorted(unknown)}")
     mjcf = Path(desc["mjcf"])
@@ -93,6 +101,10 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
             raise ValueError(f"custom object: unknown part class {cls!r} for {key!r}; known: {list(PART_ID)}")
     if desc.get("target_part", "handle") not in PART_ID:
         raise ValueError(f"custom object: unknown target_part {desc['target_part']!r}; known: {list(PART_ID)}")
+    self_collision = desc.get("self_collision", True)
+    if not isinstance(self_collision, bool):
+        raise ValueError(f"custom object: self_collision must be true or false, got {self_collision!r}")
+    extra = SELF_COLLISION_BIT if self_collision else 0
     taken = {g.name for g in spec.geoms if g.name}
     for geom in spec.geoms:
         body = geom.parent
@@ -103,7 +115,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
             geom.name = f"{body.name or 'body'}_geom{k}"
             taken.add(geom.name)
         if geom.contype or geom.conaffinity:  # visual-only geoms of the source stay so
-            geom.contype, geom.conaffinity = WORLD_CONTYPE, WORLD_CONAFFINITY
+            geom.contype, geom.conaffinity = WORLD_CONTYPE | extra, WORLD_CONAFFINITY | extra
         cls = desc["parts"].get(geom.name, desc["parts"].get(body.name))
         if cls is not None:
             parts[geom.name] = cls
@@ -128,7 +140,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
                             parts=parts, grasp_site=grasp, params={"mjcf": str(mjcf)},
                             part=desc.get("target_part"))
     root_pos, root_quat = _check_against_model(obj, mjcf)
-    obj.params.update(root_pos=root_pos, root_quat=root_quat, flipped=flipped)
+    obj.params.update(root_pos=root_pos, root_quat=root_quat, flipped=flipped, self_collision=self_collision)
     # Two objects of one MJCF file (a cabinet's two doors) differ in joint, target, parts...
     digest = json.dumps(dict(mjcf=str(mjcf.resolve()), **{k: v for k, v in desc.items() if k != "mjcf"}),
                         sort_keys=True, default=str)
@@ -171,9 +183,16 @@ def _check_against_model(obj: ArticulatedObject, mjcf: Path) -> tuple[list[float
                 and -obj.target >= lo else ""
             raise ValueError(f"{where}: target {obj.target} cannot be reached inside the joint's range "
                              f"[{lo}, {hi}]{hint}")
+    data.qpos[model.jnt_qposadr[j]] = obj.init_range[0]
+    mujoco.mj_forward(model, data)
+    name = lambda g: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)  # noqa: E731
+    overlaps = sorted({(name(c.geom[0]), name(c.geom[1])) for c in data.contact[: data.ncon] if c.dist < -SELF_OVERLAP})
+    if overlaps:
+        listed = ", ".join(f"{a} / {b}" for a, b in overlaps[:6]) + (f" and {len(overlaps) - 6} more" if len(overlaps) > 6
+                                                                      else "")
+        raise ValueError(f"custom object {mjcf.name}: parts overlap at the initial joint position ({listed}); "
+                         f"make those geoms visual-only (contype = conaffinity = 0), or set \"self_collision\": false")
     if obj.grasp_site:
-        data.qpos[model.jnt_qposadr[j]] = obj.init_range[0]
-        mujoco.mj_forward(model, data)
         s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, obj.grasp_site)
         body = int(model.jnt_bodyid[j])
         subtree = {b for b in range(model.nbody) if _descends(model, b, body)}
