@@ -6,7 +6,9 @@ What it measures
     (one 4-member batched ensemble with layer norm), actor, temperature, multiplier,
     Polyak targets. SB3's SAC update: ``SAC.train(gradient_steps=1, batch_size=256)``
     with net_arch [256, 256] and 2 critics, its replay buffer filled with random data.
-    Both on CPU with the same torch thread count, alternating in rounds so that machine
+    csac_arm's in float32 eager (the old path), under bfloat16 autocast, and bfloat16 with
+    torch.compile (AgentConfig precision='bf16', compile=True: the default of long runs on
+    a CPU with AMX/AVX-512 bf16). Both on CPU with the same torch thread count, alternating in rounds so that machine
     noise hits both alike; the median per update and the ratio are reported.
 
 How to run
@@ -32,9 +34,9 @@ from csac_arm.rl.buffer import ReplayBuffer
 OBS, ACT, BATCH = 142, 8, 256
 
 
-def make_csac(method: str = "csac"):
+def make_csac(method: str = "csac", precision: str = "fp32", compile: bool = False):
     rng = np.random.default_rng(0)
-    agent = Agent(OBS, ACT, AgentConfig(method=method))
+    agent = Agent(OBS, ACT, AgentConfig(method=method, precision=precision, compile=compile))
     buf = ReplayBuffer(10_000, OBS, ACT)
     for _ in range(10_000):
         buf.add((rng.normal(size=OBS), None, None), rng.uniform(-1, 1, ACT), rng.normal(), abs(rng.normal()) * 0.05,
@@ -80,8 +82,10 @@ def main() -> int:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    fns = {"csac (4 critics)": make_csac("csac"), "sac (csac_arm, 2 critics)": make_csac("sac"), "sb3 sac": make_sb3()}
-    for fn in fns.values():  # warm-up
+    fns = {"csac fp32 eager": make_csac("csac"), "csac bf16 eager": make_csac("csac", "bf16"),
+           "csac bf16 compiled": make_csac("csac", "bf16", True), "sac bf16 compiled": make_csac("sac", "bf16", True),
+           "sb3 sac": make_sb3()}
+    for fn in fns.values():  # warm-up (and compile)
         time_it(fn, 20)
     times = {k: [] for k in fns}
     for _ in range(args.rounds):
@@ -92,8 +96,8 @@ def main() -> int:
           f"(median of {args.rounds} rounds x {args.updates} updates)")
     for k, v in med.items():
         print(f"  {k:28s} {v:7.2f} ms   (rounds: " + ", ".join(f"{x:.2f}" for x in times[k]) + ")")
-    ratio = med["csac (4 critics)"] / med["sb3 sac"]
-    print(f"ratio csac / sb3 sac: {ratio:.2f}x")
+    ratio = {k: v / med["sb3 sac"] for k, v in med.items()}
+    print("ratio to sb3 sac: " + ", ".join(f"{k} {v:.2f}x" for k, v in ratio.items()))
     if args.json:
         atomic_write_json(args.json, dict(median_ms=med, rounds_ms=times, ratio=ratio, threads=args.threads))
     return 0

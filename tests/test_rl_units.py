@@ -112,6 +112,79 @@ def test_actor_log_prob_matches_change_of_variables():
     assert a.abs().max() < 1 and logp.shape == (4,) and torch.isfinite(logp).all()
 
 
+def test_bf16_update_matches_fp32_and_keeps_outputs_fp32():
+    """precision 'bf16' (issue 11): the same weights and batch give losses within a few per
+    cent of float32's; Q-values and log pi come out of float32 heads; the weights, their
+    gradients and Adam's state stay float32."""
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(512, 20, 3)
+    for _ in range(512):
+        buf.add((rng.normal(size=20), None, None), rng.uniform(-1, 1, 3), rng.normal(), abs(rng.normal()) * 0.1,
+                (rng.normal(size=20), None, None), False)
+    batch = buf.sample(256, np.random.default_rng(1))
+    out = {}
+    for prec in ("fp32", "bf16"):
+        torch.manual_seed(0)
+        agent = Agent(20, 3, AgentConfig(method="csac", precision=prec))
+        assert agent.cfg.precision == prec
+        torch.manual_seed(1)
+        out[prec] = agent.update(batch, 0)
+        assert all(p.dtype == torch.float32 and p.grad.dtype == torch.float32 for p in agent.critic.parameters())
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=prec == "bf16"):
+            q = agent.critic(batch.obs, batch.act)
+            _, logp = agent.actor(batch.obs)
+        assert q.dtype == torch.float32 and logp.dtype == torch.float32
+    for k in ("loss_reward_critic", "loss_cost_critic", "loss_actor", "q_reward", "entropy"):
+        assert abs(out["bf16"][k] - out["fp32"][k]) <= 0.03 * abs(out["fp32"][k]) + 1e-3, (k, out)
+
+
+@pytest.mark.slow
+def test_compiled_update_matches_eager():
+    """compile=True (issue 11) changes speed, not the mathematics: the compiled forward
+    passes give the eager values, and one update from the same weights and batch moves the
+    critic the same way (the sampled next actions differ: the compiled graph draws its
+    noise from its own generator, so the check is on the direction of the step)."""
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(300, 6, 2)
+    for _ in range(300):
+        buf.add((rng.normal(size=6), None, None), rng.uniform(-1, 1, 2), rng.normal(), abs(rng.normal()) * 0.1,
+                (rng.normal(size=6), None, None), False)
+    batch = buf.sample(64, np.random.default_rng(1))
+    steps = []
+    for comp in (False, True):
+        torch.manual_seed(0)
+        agent = Agent(6, 2, AgentConfig(method="csac", precision="fp32", compile=comp, hidden=(32, 32)))
+        if comp:
+            assert torch.allclose(agent._critic_fwd(batch.obs, batch.act), agent.critic(batch.obs, batch.act), atol=1e-5)
+            mean_c, _ = agent._actor_fwd(batch.obs, deterministic=True)
+            mean_e, _ = agent.actor(batch.obs, deterministic=True)
+            assert torch.allclose(mean_c, mean_e, atol=1e-5)
+        before = torch.cat([p.detach().flatten().clone() for p in agent.critic.parameters()])
+        agent.update(batch, 0)
+        steps.append(torch.cat([p.detach().flatten() for p in agent.critic.parameters()]) - before)
+    # Adam's first step is about +-lr per weight, so weights with near-zero gradients may flip
+    # sign between the two noise draws; a wrong graph (another loss) gives about 0.
+    assert torch.nn.functional.cosine_similarity(steps[0], steps[1], dim=0) > 0.7
+
+
+def test_train_config_resolves_compile():
+    from csac_arm.rl.config import COMPILE_MIN_STEPS, TrainConfig
+
+    assert TrainConfig(steps=COMPILE_MIN_STEPS).agent.compile is True
+    assert TrainConfig(steps=1000).agent.compile is False
+    assert TrainConfig(steps=1000, agent=AgentConfig(compile=True)).agent.compile is True
+
+
+def test_precision_auto_is_resolved_and_old_files_read_as_fp32():
+    from csac_arm.rl.config import cpu_has_bf16, train_config_from_dict
+
+    assert AgentConfig().precision == ("bf16" if cpu_has_bf16() else "fp32")
+    assert AgentConfig(device="cuda").precision == "fp32"
+    assert train_config_from_dict({"agent": {}}).agent.precision == "fp32"
+    with pytest.raises(ValueError, match="precision"):
+        AgentConfig(precision="fp8")
+
+
 def test_divergence_guard_names_the_loss():
     agent = Agent(4, 2, AgentConfig(method="csac"))
     buf = ReplayBuffer(300, 4, 2)

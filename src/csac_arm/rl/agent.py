@@ -59,6 +59,13 @@ class Agent:
         self.budget = BudgetSchedule(cfg.budget, fractions=cfg.budget_in_fractions, total_steps=total_steps)
         self.episode_cost = float("nan")  # set by the trainer for cost_estimate='episodes'
         self.deterministic_cost = float("nan")  # ... and for 'deterministic'
+        # The update's forward passes, compiled when asked (acting keeps the eager modules: its
+        # batch sizes vary, and each new shape would be compiled anew).
+        fwd = torch.compile if cfg.compile else (lambda f: f)
+        self._critic_fwd, self._target_fwd = fwd(self.critic.forward), fwd(self.critic_target.forward)
+        self._actor_fwd = fwd(self.actor.forward)
+        self._encoder_fwd = fwd(self.encoder.forward) if self.encoder else None
+        self._encoder_target_fwd = fwd(self.encoder_target.forward) if self.encoder else None
         self._online = [p for p in self.critic.parameters()] + ([p for p in self.encoder.parameters()]
                                                                 if self.encoder else [])
         self._target = [p for p in self.critic_target.parameters()] + ([p for p in self.encoder_target.parameters()]
@@ -66,9 +73,10 @@ class Agent:
 
     # ------------------------------------------------------------------ features
     def _features(self, obs, points, mask, target: bool = False) -> torch.Tensor:
-        enc = self.encoder_target if target else self.encoder
-        if enc is None:
+        """The update's features: the (compiled) encoder's or the target encoder's, then obs."""
+        if self.encoder is None:
             return obs
+        enc = self._encoder_target_fwd if target else self._encoder_fwd
         return torch.cat([enc(points, mask), obs], dim=-1)
 
     @torch.no_grad()
@@ -76,7 +84,7 @@ class Agent:
             deterministic: bool = False) -> np.ndarray:
         """One action (A,) for one flat observation (D,) [+ points (N, F), mask (N,)]."""
         t = lambda a: None if a is None else torch.as_tensor(a, device=self.device).unsqueeze(0)  # noqa: E731
-        a, _ = self.actor(self._features(t(obs), t(points), t(mask)), deterministic=deterministic)
+        a, _ = self.actor(self._act_features(t(obs), t(points), t(mask)), deterministic=deterministic)
         return a[0].cpu().numpy()
 
     @torch.no_grad()
@@ -85,8 +93,11 @@ class Agent:
         """Actions (N, A) for N observations (N, D) [+ points (N, P, F), mask (N, P)]: one
         forward pass for several environments."""
         t = lambda a: None if a is None else torch.as_tensor(a, device=self.device)  # noqa: E731
-        a, _ = self.actor(self._features(t(obs), t(points), t(mask)), deterministic=deterministic)
+        a, _ = self.actor(self._act_features(t(obs), t(points), t(mask)), deterministic=deterministic)
         return a.cpu().numpy()
+
+    def _act_features(self, obs, points, mask) -> torch.Tensor:
+        return obs if self.encoder is None else torch.cat([self.encoder(points, mask), obs], dim=-1)
 
     @property
     def alpha(self) -> float:
@@ -99,7 +110,12 @@ class Agent:
     # ------------------------------------------------------------------ update
     def update(self, b: Batch, step: int, actor: bool = True, n_demo: int = 0) -> dict[str, float]:
         """One gradient step of every part on batch ``b``; ``actor=False`` updates the critics
-        (and their targets) only. The first ``n_demo`` rows are demonstrations (for bc_weight)."""
+        (and their targets) only. The first ``n_demo`` rows are demonstrations (for bc_weight).
+        With precision 'bf16' the forward passes run under bfloat16 autocast (see AgentConfig)."""
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg.precision == "bf16"):
+            return self._update(b, step, actor, n_demo)
+
+    def _update(self, b: Batch, step: int, actor: bool, n_demo: int) -> dict[str, float]:
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         reward = b.reward - cfg.penalty_weight * b.cost if cfg.method == "sac-penalty" else b.reward
         feat = self._features(b.obs, b.points, b.mask)
@@ -107,12 +123,12 @@ class Agent:
         # --- critics (reward twins, Eq. 21/23) and cost critics (Eq. 22/24), one ensemble
         with torch.no_grad():
             next_feat = self._features(b.next_obs, b.next_points, b.next_mask, target=True)
-            next_act, next_logp = self.actor(self._features(b.next_obs, b.next_points, b.next_mask))
-            next_q = self.critic_target(next_feat, next_act)
+            next_act, next_logp = self._actor_fwd(self._features(b.next_obs, b.next_points, b.next_mask))
+            next_q = self._target_fwd(next_feat, next_act)
             y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
             y_c = losses.cost_target(b.cost, b.done, next_q[self.n_reward:], cfg.gamma) \
                 if cfg.method == "csac" else None
-        q = self.critic(feat, b.act)
+        q = self._critic_fwd(feat, b.act)
         loss_q = losses.critic_loss(q[: self.n_reward], y_r)
         loss_qc = losses.critic_loss(q[self.n_reward:], y_c) if y_c is not None else torch.zeros((), device=q.device)
         self._step(self.critic_opt, loss_q + loss_qc, "critic", dict(reward_critic=loss_q, cost_critic=loss_qc))
@@ -123,9 +139,9 @@ class Agent:
 
         # --- actor (Eq. 25): alpha log pi - Q_r + lambda Q_c; features detached from the encoder
         feat_d = feat.detach()
-        act, logp = self.actor(feat_d)
+        act, logp = self._actor_fwd(feat_d)
         self.critic.requires_grad_(False)  # the actor's backward needs dQ/da, not the critics' weight grads
-        q_pi = self.critic(feat_d, act)
+        q_pi = self._critic_fwd(feat_d, act)
         self.critic.requires_grad_(True)
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
@@ -185,8 +201,10 @@ class Agent:
                     deterministic_cost=self.deterministic_cost)
 
     def load_state_dict(self, state: dict) -> None:
-        if state["config"] != asdict(self.cfg):
-            diff = {k: (v, asdict(self.cfg).get(k)) for k, v in state["config"].items() if asdict(self.cfg).get(k) != v}
+        # Files from before these fields: float32; compiling does not change the weights.
+        saved = {"precision": "fp32", "compile": self.cfg.compile, **state["config"]}
+        if saved != asdict(self.cfg):
+            diff = {k: (v, asdict(self.cfg).get(k)) for k, v in saved.items() if asdict(self.cfg).get(k) != v}
             raise ValueError(f"checkpoint was made with another agent config: {diff}")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])

@@ -93,6 +93,16 @@ class AgentConfig:
     encoder's feature from the observation wrapper); 'auto' picks by the observation."""
     device: str = "cpu"
     """'cpu' or 'cuda' (when available)."""
+    precision: str = "auto"
+    """Of the updates' hidden layers: 'bf16' (bfloat16 autocast; the output layers and every
+    loss stay float32, the weights and Adam's state are float32) or 'fp32'. 'auto': bf16 on
+    a CPU with AMX or AVX-512 bfloat16 instructions (4-10x faster matmuls at these sizes),
+    else fp32. Acting is float32 always."""
+    compile: bool | None = None
+    """torch.compile (inductor) of the networks' forward passes inside the update (fuses the
+    casts, layer norms and activations around the matmuls; about 30 s of compiling at the
+    start of a process). None: on for runs of at least COMPILE_MIN_STEPS env steps (the
+    TrainConfig resolves it), off for an Agent made by hand."""
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -105,6 +115,10 @@ class AgentConfig:
             raise ValueError(f"unknown encoder {self.encoder!r}; known: auto, none, shared")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
+        if self.precision not in ("auto", "bf16", "fp32"):
+            raise ValueError(f"unknown precision {self.precision!r}; known: auto, bf16, fp32")
+        if self.precision == "auto":  # derived: the machine's fast path, recorded in the run's config
+            object.__setattr__(self, "precision", "bf16" if self.device == "cpu" and cpu_has_bf16() else "fp32")
         if self.budget is None:  # derived: the paper's schedule in the run's units
             object.__setattr__(self, "budget", PAPER_BUDGET_FRACTIONS if self.budget_in_fractions else PAPER_BUDGET)
 
@@ -119,6 +133,19 @@ class AgentConfig:
         if not has_points and self.encoder == "shared":
             raise ValueError("encoder 'shared' needs point-cloud observations (obs 'points' or 'points-gt')")
         return self
+
+
+COMPILE_MIN_STEPS = 20_000  # runs this long repay the compile time many times over
+
+
+def cpu_has_bf16() -> bool:
+    """Whether this CPU multiplies bfloat16 natively (AMX-BF16 or AVX-512 BF16)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            flags = f.read()
+    except OSError:
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
 
 
 @dataclass(frozen=True)
@@ -217,6 +244,8 @@ class TrainConfig:
         for name, value in derive.items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
+        if self.agent.compile is None:
+            object.__setattr__(self, "agent", replace(self.agent, compile=self.steps >= COMPILE_MIN_STEPS))
         if self.agent.cost_estimate == "deterministic" and self.deterministic_every < 1:
             raise ValueError("cost_estimate 'deterministic' needs deterministic episodes (deterministic_every >= 1)")
         if self.start_steps < 0 or self.update_after < 0:
@@ -235,4 +264,5 @@ def train_config_from_dict(d: dict) -> TrainConfig:
             agent[k] = tuple(agent[k])
     if agent.get("budget") is not None:
         agent["budget"] = tuple(tuple(p) for p in agent["budget"])
+    agent.setdefault("precision", "fp32")  # runs saved before the field existed were float32
     return TrainConfig(agent=AgentConfig(**agent), **d)

@@ -16,6 +16,14 @@ from torch import nn
 LOG_STD_MIN, LOG_STD_MAX = -5.0, 2.0
 
 
+def fp32_head(layer: nn.Module, h: torch.Tensor) -> torch.Tensor:
+    """An output layer in float32 even inside a bfloat16 autocast region: Q-values of a few
+    hundred and the policy's mean and log-std (whose exp, softplus and sums make log pi)
+    need more than bfloat16's 8 mantissa bits; the hidden layers, where the FLOPs are, do not."""
+    with torch.autocast(h.device.type, enabled=False):
+        return layer(h.float())
+
+
 class EnsembleLinear(nn.Module):
     """E independent linear layers: x (E, B, in) -> (E, B, out)."""
 
@@ -64,7 +72,10 @@ class EnsembleCritic(nn.Module):
         self.members = members
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, act], dim=-1)).squeeze(-1)
+        x = torch.cat([obs, act], dim=-1)
+        for layer in self.net[:-1]:
+            x = layer(x)
+        return fp32_head(self.net[-1], x).squeeze(-1)
 
 
 def mlp(d_in: int, hidden=(256, 256), layer_norm: bool = True) -> nn.Sequential:
@@ -86,8 +97,8 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
         h = self.body(obs)
-        mean = self.mean(h)
-        log_std = self.log_std(h).clamp(LOG_STD_MIN, LOG_STD_MAX)
+        mean = fp32_head(self.mean, h)
+        log_std = fp32_head(self.log_std, h).clamp(LOG_STD_MIN, LOG_STD_MAX)
         u = mean if deterministic else mean + log_std.exp() * torch.randn_like(mean)
         # log N(u; mean, std) minus the tanh Jacobian, log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u))
         logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
@@ -98,7 +109,7 @@ class Actor(nn.Module):
         """log pi(act | obs) (B,) of given actions in [-1, 1] (behaviour cloning by likelihood:
         it fits the spread of the demonstrations as well as their mean)."""
         h = self.body(obs)
-        mean, log_std = self.mean(h), self.log_std(h).clamp(LOG_STD_MIN, LOG_STD_MAX)
+        mean, log_std = fp32_head(self.mean, h), fp32_head(self.log_std, h).clamp(LOG_STD_MIN, LOG_STD_MAX)
         a = act.clamp(-1 + 1e-4, 1 - 1e-4)
         u = torch.atanh(a)
         logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)

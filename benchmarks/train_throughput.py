@@ -1,0 +1,88 @@
+"""Whole-run throughput (issue 11): env steps per second of a demo-seeded CSAC state run
+with UTD 1, collection, updates and periodic evaluation included, in float32 eager (the
+old path) and in bfloat16 + torch.compile (precision 'bf16', compile True), side by side.
+
+Each variant trains ``--steps`` env steps on open-drawer from a small demonstration file
+(made once by the scripted oracle, not timed), evaluating 5 episodes every ``--steps / 2``
+steps. Compiling happens on a short warm-up run first (inductor's cache then serves the
+timed run, as it serves every run after the first on a machine), so the figure is the
+steady rate a user sees in a long run; the compile time itself is printed too.
+
+    .venv/bin/python benchmarks/train_throughput.py [--steps 3000] [--repeats 2] [--threads 2] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import shutil
+import statistics
+import tempfile
+import time
+
+import torch
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from csac_arm.common.io import atomic_write_json  # noqa: E402
+from csac_arm.rl.config import AgentConfig, TrainConfig  # noqa: E402
+from csac_arm.rl.demos import write_demos  # noqa: E402
+from csac_arm.rl.env_factory import make_env_for  # noqa: E402
+from csac_arm.rl.trainer import Trainer  # noqa: E402
+
+VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "bf16 compiled": dict(precision="bf16", compile=True)}
+
+
+def run(demos: str, steps: int, agent: dict) -> float:
+    cfg = TrainConfig(task="open-drawer", steps=steps, demos=demos, eval_every=steps // 2, eval_episodes=5,
+                      checkpoint_every=10**9, save_buffer=False,
+                      agent=AgentConfig(method="csac", cost_estimate="deterministic", **agent))
+    tmp = tempfile.mkdtemp()
+    try:
+        t = Trainer(cfg, tmp, progress=False)
+        t0 = time.perf_counter()
+        t.train()
+        return steps / (time.perf_counter() - t0)
+    finally:
+        shutil.rmtree(tmp)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    tmp = tempfile.mkdtemp()
+    try:
+        demos = os.path.join(tmp, "demos.npz")
+        cfg = TrainConfig(task="open-drawer")
+        write_demos(demos, make_env_for(cfg, "sample"), episodes=20, noise=0.1, seed=0,
+                    meta=dict(task="open-drawer", obs="state", control_mode="joint_delta", split="sample"), progress=False)
+        compile_s = {}
+        for name, agent in VARIANTS.items():  # warm-up; with compile: compiling
+            t0 = time.perf_counter()
+            run(demos, 300, agent)
+            compile_s[name] = time.perf_counter() - t0
+        rates = {k: [] for k in VARIANTS}
+        for _ in range(args.repeats):
+            for name, agent in VARIANTS.items():
+                rates[name].append(run(demos, args.steps, agent))
+    finally:
+        shutil.rmtree(tmp)
+    med = {k: statistics.median(v) for k, v in rates.items()}
+    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {args.threads}"
+    print(f"{machine}; {args.steps} env steps per run, medians of {args.repeats} interleaved repeats")
+    print("| path | env steps/s | vs fp32 eager | first 300-step run (s, incl. compile) |\n|---|---|---|---|")
+    for k, v in med.items():
+        print(f"| {k} | {v:.1f} | {v / med['fp32 eager']:.2f}x | {compile_s[k]:.1f} |")
+    if args.json:
+        atomic_write_json(args.json, dict(machine=machine, steps=args.steps, repeats=args.repeats, steps_per_s=med,
+                                          all=rates, warmup_s=compile_s))
+
+
+if __name__ == "__main__":
+    main()
