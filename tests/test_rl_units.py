@@ -112,16 +112,20 @@ def test_actor_log_prob_matches_change_of_variables():
     assert a.abs().max() < 1 and logp.shape == (4,) and torch.isfinite(logp).all()
 
 
+def _random_batch(obs_dim: int, act_dim: int, n: int, batch: int):
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(n, obs_dim, act_dim)
+    for _ in range(n):
+        buf.add((rng.normal(size=obs_dim), None, None), rng.uniform(-1, 1, act_dim), rng.normal(),
+                abs(rng.normal()) * 0.1, (rng.normal(size=obs_dim), None, None), False)
+    return buf.sample(batch, np.random.default_rng(1))
+
+
 def test_bf16_update_matches_fp32_and_keeps_outputs_fp32():
     """precision 'bf16' (issue 11): the same weights and batch give losses within a few per
     cent of float32's; Q-values and log pi come out of float32 heads; the weights, their
     gradients and Adam's state stay float32."""
-    rng = np.random.default_rng(0)
-    buf = ReplayBuffer(512, 20, 3)
-    for _ in range(512):
-        buf.add((rng.normal(size=20), None, None), rng.uniform(-1, 1, 3), rng.normal(), abs(rng.normal()) * 0.1,
-                (rng.normal(size=20), None, None), False)
-    batch = buf.sample(256, np.random.default_rng(1))
+    batch = _random_batch(20, 3, 512, 256)
     out = {}
     for prec in ("fp32", "bf16"):
         torch.manual_seed(0)
@@ -144,12 +148,7 @@ def test_compiled_update_matches_eager():
     passes give the eager values, and one update from the same weights and batch moves the
     critic the same way (the sampled next actions differ: the compiled graph draws its
     noise from its own generator, so the check is on the direction of the step)."""
-    rng = np.random.default_rng(0)
-    buf = ReplayBuffer(300, 6, 2)
-    for _ in range(300):
-        buf.add((rng.normal(size=6), None, None), rng.uniform(-1, 1, 2), rng.normal(), abs(rng.normal()) * 0.1,
-                (rng.normal(size=6), None, None), False)
-    batch = buf.sample(64, np.random.default_rng(1))
+    batch = _random_batch(6, 2, 300, 64)
     steps = []
     for comp in (False, True):
         torch.manual_seed(0)
