@@ -56,22 +56,26 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--parts", default="timing,oracle", help="comma-separated: timing, oracle")
     p.add_argument("--json", default=None)
     args = p.parse_args()
+    parts = set(args.parts.split(","))
     out = {"source": os.path.dirname(csac_arm.__file__), "machine": platform.processor() or platform.machine(),
            "episodes": args.episodes, "step_ms": {}, "oracle": {}}
     rng = np.random.default_rng(0)
     for task in TASKS:
         envs = {m: make_env(task, split="test", control_mode=m) for m in MODES}
-        times = {m: [] for m in MODES}
-        for _ in range(args.repeats):  # interleaved, so that both modes see the same machine
-            for m in MODES:
-                times[m].append(step_time(envs[m], args.steps, rng))
-        med = {m: 1e3 * statistics.median(times[m]) for m in MODES}
-        out["step_ms"][task] = dict(med, ratio=med["ee_delta"] / med["joint_delta"])
-        print(f"{task}: step {med['joint_delta']:.3f} ms joint_delta, {med['ee_delta']:.3f} ms ee_delta "
-              f"({med['ee_delta'] / med['joint_delta']:.2f}x)", flush=True)
-        for m in MODES:
+        print(task, flush=True)
+        if "timing" in parts:
+            times = {m: [] for m in MODES}
+            for _ in range(args.repeats):  # interleaved, so that both modes see the same machine
+                for m in MODES:
+                    times[m].append(step_time(envs[m], args.steps, rng))
+            med = {m: 1e3 * statistics.median(times[m]) for m in MODES}
+            out["step_ms"][task] = dict(med, ratio=med["ee_delta"] / med["joint_delta"])
+            print(f"  step {med['joint_delta']:.3f} ms joint_delta, {med['ee_delta']:.3f} ms ee_delta "
+                  f"({med['ee_delta'] / med['joint_delta']:.2f}x)", flush=True)
+        for m in MODES if "oracle" in parts else ():
             t0 = time.perf_counter()
             eps = [run_episode(envs[m], ScriptedOracle(), seed=SEED + k) for k in range(args.episodes)]
             wall = time.perf_counter() - t0

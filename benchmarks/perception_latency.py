@@ -60,8 +60,8 @@ def collect_frames(n: int, seed: int = 0) -> list[dict]:
     return frames[:n]
 
 
-def run(frames, k: int, warmup: int = 10) -> dict[str, list[float]]:
-    seg = UncertainSegmenter(load_segmenter(), k=k, n_aug=min(2, k))
+def run(frames, k: int, warmup: int = 10, precision: str = "fp32") -> dict[str, list[float]]:
+    seg = UncertainSegmenter(load_segmenter(), k=k, n_aug=min(2, k), precision=precision)
     net = PointNet(9).eval()
     sampler = PartPointSampler(seed=0)
     rays = pixel_rays(frames[0]["k"], 144, 256)
@@ -75,7 +75,7 @@ def run(frames, k: int, warmup: int = 10) -> dict[str, list[float]]:
         t2 = time.perf_counter()
         feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
         t3 = time.perf_counter()
-        with torch.inference_mode():
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
             net(torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
         t4 = time.perf_counter()
         if i >= warmup:
@@ -89,18 +89,21 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=150)
     ap.add_argument("--ks", type=int, nargs="+", default=[1, 2, 5, 10, 20])
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
+                    help="bf16: segmenter and PointNet under bfloat16 autocast")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     frames = collect_frames(args.frames)
     result = dict(machine=f"{platform.processor() or platform.machine()}, torch threads {args.threads}",
+                  precision=args.precision,
                   frames=len(frames), by_k={})
     main_k = 10 if 10 in args.ks else args.ks[0]
     for k in args.ks:
-        t = run(frames, k)
+        t = run(frames, k, precision=args.precision)
         result["by_k"][k] = {s: dict(median=statistics.median(v), p90=float(np.percentile(v, 90)))
                              for s, v in t.items()}
-    print(f"perception latency per frame, K = {main_k} (median / p90 ms over {len(frames) - 10} frames)")
+    print(f"perception latency per frame ({args.precision}), K = {main_k} (median / p90 ms over {len(frames) - 10} frames)")
     for s, v in result["by_k"][main_k].items():
         print(f"  {s:20s} {v['median']:7.2f} / {v['p90']:7.2f}")
     print("\n| K | total median (ms) | segment+uncertainty median (ms) |\n|---|---|---|")

@@ -175,7 +175,8 @@ def test_train_config_resolves_compile():
 
 
 def test_precision_auto_is_resolved_and_old_files_read_as_fp32():
-    from csac_arm.rl.config import cpu_has_bf16, train_config_from_dict
+    from csac_arm.common.precision import cpu_has_bf16
+    from csac_arm.rl.config import train_config_from_dict
 
     assert AgentConfig().precision == ("bf16" if cpu_has_bf16() else "fp32")
     assert AgentConfig(device="cuda").precision == "fp32"

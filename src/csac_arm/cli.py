@@ -77,7 +77,7 @@ def cmd_eval_seg(args) -> int:
     from .perception.loading import DEFAULT_WEIGHTS
     from .perception.train_seg import evaluate_segmenter
 
-    res = evaluate_segmenter(args.weights or DEFAULT_WEIGHTS, args.data, args.out)
+    res = evaluate_segmenter(args.weights or DEFAULT_WEIGHTS, args.data, args.out, precision=args.precision)
     print(f"held-out frames: {res['frames']}")
     print("| metric | overall (micro) | " + " | ".join(PART_CLASSES) + " |")
     print("|---|---|" + "---|" * len(PART_CLASSES))
@@ -366,6 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--weights", default=None, help="checkpoint (default: the shipped weights)")
     p.add_argument("--data", default="data/seg")
     p.add_argument("--out", default="out/seg")
+    p.add_argument("--precision", choices=("fp32", "bf16"), default="fp32", help="bf16: under bfloat16 autocast")
     p.set_defaults(func=cmd_eval_seg)
     p = psub.add_parser("pretrain", help="pretrain the frozen PointNet encoder on privileged-state regression")
     p.add_argument("--out", default=None, help="default: the shipped file in src/csac_arm/perception/weights/")

@@ -158,8 +158,9 @@ def metrics_from_confusion(cm: np.ndarray) -> dict:
 
 @torch.inference_mode()
 def evaluate_segmenter(weights: str | Path, data_dir: str | Path, out_dir: str | Path, batch: int = 32,
-                       progress: bool = True) -> dict:
-    """Metrics on ``data_dir/val`` (held-out instances); writes metrics JSON, confusion and prediction PNGs."""
+                       progress: bool = True, precision: str = "fp32") -> dict:
+    """Metrics on ``data_dir/val`` (held-out instances); writes metrics JSON, confusion and prediction PNGs.
+    ``precision`` 'bf16' runs the network under bfloat16 autocast (the accuracy check of that path)."""
     torch.set_num_threads(2)
     model = load_segmenter(weights)
     data = load_shards(Path(data_dir) / "val")
@@ -169,11 +170,12 @@ def evaluate_segmenter(weights: str | Path, data_dir: str | Path, out_dir: str |
     for s in tqdm(range(0, n, batch), desc="eval-seg", disable=not progress):
         x = frames_to_input(torch.from_numpy(data["rgb"][s:s + batch]),
                             torch.from_numpy(data["depth"][s:s + batch].astype(np.float32)), model.cfg.in_channels)
-        p = model(x).argmax(1).numpy()
+        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
+            p = model(x).float().argmax(1).numpy()
         cm += confusion(p, data["seg"][s:s + batch], c)
         if s == 0:
             preds = p[:8]
-    res = dict(weights=str(weights), frames=n, **metrics_from_confusion(cm), confusion=cm.tolist())
+    res = dict(weights=str(weights), frames=n, precision=precision, **metrics_from_confusion(cm), confusion=cm.tolist())
     out_dir = Path(out_dir)
     atomic_write_json(out_dir / "seg_metrics.json", res)
     _plot(out_dir, cm, data["rgb"][:8], data["seg"][:8], preds)

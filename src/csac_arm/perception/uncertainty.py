@@ -16,6 +16,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from ..common.precision import resolve_precision
 from .segmenter import PartSegmenter, frames_to_input
 
 
@@ -31,10 +32,13 @@ class UncertainSegmenter:
     """Segmenter plus K-pass uncertainty. ``__call__(rgb, depth)`` on one frame returns
     (labels (H, W) int64, uncertainty (H, W) float in [0, 1], mean probs (C, H, W))."""
 
-    def __init__(self, model: PartSegmenter, k: int = 10, n_aug: int = 2, jitter: float = 0.1, seed: int = 0):
+    def __init__(self, model: PartSegmenter, k: int = 10, n_aug: int = 2, jitter: float = 0.1, seed: int = 0,
+                 precision: str = "fp32"):
         if k < 1 or n_aug < 1 or n_aug > k:
             raise ValueError(f"need 1 <= n_aug <= k, got k={k}, n_aug={n_aug}")
         self.model, self.k, self.n_aug, self.jitter = model.eval(), k, n_aug, jitter
+        # 'bf16': the network under bfloat16 autocast; softmax, mean and entropy in float32.
+        self.precision = resolve_precision(precision, str(next(model.parameters()).device))
         self.gen = torch.Generator().manual_seed(seed)
 
     def augment(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -55,10 +59,12 @@ class UncertainSegmenter:
     def probabilities(self, x: torch.Tensor) -> torch.Tensor:
         """x: (1, C, H, W) -> mean softmax (C, H, W) over the K passes (Eq. 7)."""
         xs, flips = self.augment(x)
-        trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
         reps = [self.k // self.n_aug + (1 if i < self.k % self.n_aug else 0) for i in range(self.n_aug)]
         index = torch.repeat_interleave(torch.arange(self.n_aug), torch.tensor(reps))
-        logits = self.model.classify(trunk[index], mc_dropout=True)  # (K, C, h, w): one dropout mask per pass
+        with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
+            trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
+            logits = self.model.classify(trunk[index], mc_dropout=True)  # (K, C, h, w): one dropout mask per pass
+        logits = logits.float()
         pass_flip = flips[index]
         logits[pass_flip] = logits[pass_flip].flip(-1)  # undo the flip on the output
         probs = F.softmax(logits, dim=1).mean(dim=0, keepdim=True)

@@ -41,7 +41,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         if seg_source == "learned" and segmenter is None:
             from .loading import load_segmenter
 
-            segmenter = UncertainSegmenter(load_segmenter(), seed=seed)
+            # auto: bfloat16 where the CPU has it (held-out IoU unchanged to 0.001, BENCHMARKS.md)
+            segmenter = UncertainSegmenter(load_segmenter(), seed=seed, precision="auto")
         self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
         self.sampler = PartPointSampler(sampler, seed=seed)
         self._seed = seed

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+from ..common.precision import resolve_precision
+
 METHODS = ("sac", "sac-penalty", "csac")
 """The three algorithms: SAC, SAC with the energy penalty in the reward, constrained SAC."""
 COST_ESTIMATES = ("batch", "episodes", "critic", "deterministic")
@@ -115,10 +117,8 @@ class AgentConfig:
             raise ValueError(f"unknown encoder {self.encoder!r}; known: auto, none, shared")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
-        if self.precision not in ("auto", "bf16", "fp32"):
-            raise ValueError(f"unknown precision {self.precision!r}; known: auto, bf16, fp32")
-        if self.precision == "auto":  # derived: the machine's fast path, recorded in the run's config
-            object.__setattr__(self, "precision", "bf16" if self.device == "cpu" and cpu_has_bf16() else "fp32")
+        # derived: the machine's fast path, recorded resolved in the run's config
+        object.__setattr__(self, "precision", resolve_precision(self.precision, self.device))
         if self.budget is None:  # derived: the paper's schedule in the run's units
             object.__setattr__(self, "budget", PAPER_BUDGET_FRACTIONS if self.budget_in_fractions else PAPER_BUDGET)
 
@@ -136,16 +136,6 @@ class AgentConfig:
 
 
 COMPILE_MIN_STEPS = 20_000  # runs this long repay the compile time many times over
-
-
-def cpu_has_bf16() -> bool:
-    """Whether this CPU multiplies bfloat16 natively (AMX-BF16 or AVX-512 BF16)."""
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = f.read()
-    except OSError:
-        return False
-    return "amx_bf16" in flags or "avx512_bf16" in flags
 
 
 @dataclass(frozen=True)
