@@ -54,7 +54,11 @@ def cmd_demo(args) -> int:
 def cmd_make_data(args) -> int:
     from .perception.data import make_data
 
+    if args.val < 0 or args.train < 0 or args.val + args.train == 0:
+        raise SystemExit("csac-arm perception make-data: need --train and --val >= 0, not both 0")
     for split, n in (("val", args.val), ("train", args.train)):
+        if n == 0:  # e.g. only held-out frames, to evaluate the shipped segmenter
+            continue
         paths = make_data(args.out, split, n, shard_size=args.shard_size, seed=args.seed)
         print(f"{split}: {len(paths)} shards in {Path(args.out) / split}")
     return 0
