@@ -10,9 +10,9 @@ from csac_arm.rl.trainer import Trainer
 
 
 def tiny(task="open-drawer", obs="state", method="csac", steps=300, **kw):
+    kw.setdefault("eval_every", 0)
     return TrainConfig(task=task, obs=obs, steps=steps, start_steps=100, update_after=100, batch_size=64,
-                       eval_every=0, checkpoint_every=100, **kw,
-                       agent=AgentConfig(method=method, hidden=(64, 64)))
+                       checkpoint_every=100, **kw, agent=AgentConfig(method=method, hidden=(64, 64)))
 
 
 def test_resume_gives_the_same_numbers(tmp_path):
@@ -38,6 +38,23 @@ def test_corrupt_or_mismatched_checkpoint(tmp_path):
     (tmp_path / "run" / "checkpoint.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="corrupt"):
         Trainer(tiny(steps=200), tmp_path / "run", progress=False)
+
+
+def test_keep_best_keeps_the_best_validation_policy(tmp_path):
+    from csac_arm.rl.checkpoint import load_agent, load_checkpoint
+
+    with pytest.raises(ValueError, match="keep_best"):
+        tiny(keep_best=True, eval_every=100, eval_split="test")  # selecting on the test ids: refused
+    t = Trainer(tiny(steps=300, keep_best=True, eval_every=100, eval_episodes=2, eval_split="sample"), tmp_path / "r",
+                progress=False)
+    t.train()
+    evals = [r for r in t.rows if r["kind"] == "eval"]
+    best = max(evals, key=lambda r: (r["eval_success_rate"], -r["eval_energy"]))  # first of equals wins
+    saved = load_checkpoint(tmp_path / "r" / "best.pt")
+    assert saved["provenance"]["step"] == best["step"] == t.best[2]
+    assert saved["provenance"]["validation"]["energy"] == best["eval_energy"]
+    _, agent = load_agent(tmp_path / "r" / "best.pt")
+    assert agent.act(np.zeros(agent.obs_dim, np.float32), deterministic=True).shape == (8,)
 
 
 def test_run_folder_has_config_commit_and_logs(tmp_path):

@@ -48,6 +48,15 @@ def save_checkpoint(path: Path, state: dict) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def save_policy(path: Path, cfg, agent: Agent, provenance: dict) -> None:
+    """A small deployable file: the run's config, the actor (and encoder) weights and their
+    provenance; no critics, no optimisers, no replay. ``load_agent`` reads it."""
+    save_checkpoint(Path(path), dict(config=asdict(cfg), dims=agent_dims(agent),
+                                     agent=dict(actor=agent.actor.state_dict(),
+                                                encoder=agent.encoder.state_dict() if agent.encoder is not None else None),
+                                     provenance=provenance))
+
+
 def load_checkpoint(path: str | Path, device: str = "cpu") -> dict:
     """The state saved at ``path`` (a file, or a run folder holding checkpoint.pt); a
     missing or corrupt file is an error that names it."""

@@ -188,6 +188,11 @@ class TrainConfig:
     'sample' (a fresh procedural instance every episode, never a held-out id)."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
+    keep_best: bool = False
+    """Also keep the policy of the best periodic evaluation (highest success, then lowest
+    energy) as best.pt in the run folder (a policy file: ``csac-arm evaluate --checkpoint``,
+    ``ship_policies``). Model selection, so it needs validation episodes: eval_split 'sample'
+    (never the held-out test ids), and eval_every > 0."""
     objects: tuple[str, ...] = ()
     """Custom object files (JSON, README "Bring your own object"): the run trains and
     evaluates on these instead of the procedural objects of the splits."""
@@ -226,6 +231,10 @@ class TrainConfig:
         if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
             raise ValueError(f"need 0 <= demo_fraction < 1, bc_steps >= 0 and critic_warmup >= 0, got "
                              f"{self.demo_fraction}, {self.bc_steps}, {self.critic_warmup}")
+        if self.keep_best and (self.eval_split != "sample" or self.eval_every <= 0):
+            raise ValueError("keep_best selects a model on the periodic evaluations: it needs eval_split 'sample' "
+                             f"(validation episodes, not the test ids) and eval_every > 0, got {self.eval_split!r}, "
+                             f"{self.eval_every}")
         if (self.bc_steps or self.critic_warmup) and not self.demos:
             raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
         # Derived fields (frozen dataclass: set once, here).

@@ -11,9 +11,7 @@ The spec JSON beside the model lists the inputs, the vector's layout and the act
 
 from __future__ import annotations
 
-import io
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +20,7 @@ from torch import nn
 
 from ..common.io import atomic_write_bytes, atomic_write_json
 from .buffer import ObsAdapter
-from .checkpoint import agent_dims, load_agent
+from .checkpoint import load_agent, save_policy
 from .env_factory import make_env_for
 
 
@@ -112,15 +110,9 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     final = json.loads((run / "eval.json").read_text()) if (run / "eval.json").exists() else None
     if final:
         final = {k: v for k, v in final.items() if k != "episodes"}
-    state = dict(config=asdict(cfg), dims=agent_dims(agent),
-                 agent=dict(actor=agent.actor.state_dict(),
-                            encoder=agent.encoder.state_dict() if agent.encoder is not None else None),
-                 provenance=dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final,
-                                 note=note))
-    buf = io.BytesIO()
-    torch.save(state, buf)
-    atomic_write_bytes(out, buf.getvalue())
-    return state["provenance"]
+    provenance = dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final, note=note)
+    save_policy(Path(out), cfg, agent, provenance)
+    return provenance
 
 
 def flat_obs(obs: dict | np.ndarray, spec: dict) -> np.ndarray:

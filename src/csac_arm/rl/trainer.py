@@ -28,7 +28,7 @@ from ..common.seeding import seed_everything
 from .agent import Agent, DivergenceError
 from .bc import behaviour_cloning
 from .buffer import ObsAdapter, ReplayBuffer
-from .checkpoint import agent_dims, load_checkpoint, save_checkpoint, write_run_config
+from .checkpoint import agent_dims, git_commit, load_checkpoint, save_checkpoint, save_policy, write_run_config
 from .config import TrainConfig
 from .demos import check_demos_fit, load_demos, mixed_batch
 from .env_factory import make_env_for
@@ -62,6 +62,7 @@ class Trainer:
         self.env_episodes = [0] * cfg.num_envs  # episodes begun per env (which act deterministically)
         self._next_eval = cfg.eval_every
         self._next_ckpt = cfg.checkpoint_every
+        self.best: list | None = None  # keep_best: [success, -energy, step] of best.pt
         self._resume()
 
     @property
@@ -90,6 +91,7 @@ class Trainer:
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self._env_rng_states = state.get("env_rngs") or [state["env_rng"]]  # env_rng: older checkpoints
+        self.best = state.get("best")
 
     def save(self) -> None:
         save_checkpoint(self.ckpt_path, dict(
@@ -97,7 +99,7 @@ class Trainer:
             buffer=self.buffer.state_dict() if self.cfg.save_buffer else None,
             step=self.step, episode=self.episode, rows=self.rows, recent_costs=self.recent_costs, wall_s=self.wall_s,
             recent_det_costs=self.recent_det_costs, env_episodes=self.env_episodes,
-            next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state,
+            next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state, best=self.best,
             torch_rng=torch.get_rng_state(), env_rngs=[e.unwrapped.np_random.bit_generator.state for e in self.envs],
             config=asdict(self.cfg)))
         self.log.write_csv()
@@ -242,4 +244,12 @@ class Trainer:
         res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes, seed=self.cfg.eval_seed)
         self.log.add(dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s,
                           **{f"eval_{k}": v for k, v in res.items()}), "eval")
+        key = [res["success_rate"], -res["energy"], self.step]
+        if self.cfg.keep_best and (self.best is None or key[:2] > self.best[:2]):
+            # (A crash before the next checkpoint loses self.best, not best.pt: the resumed
+            # run compares against the checkpoint's older best and may overwrite it.)
+            self.best = key
+            save_policy(self.out / "best.pt", self.cfg, self.agent, dict(
+                run=str(self.out), git_commit=git_commit(), step=self.step, note="best periodic evaluation (keep_best)",
+                validation={k: v for k, v in res.items() if k != "episodes"}))
         return res
