@@ -41,8 +41,9 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         if seg_source == "learned" and segmenter is None:
             from .loading import load_segmenter
 
-            # auto: bfloat16 where the CPU has it (held-out IoU unchanged to 0.001, BENCHMARKS.md)
-            segmenter = UncertainSegmenter(load_segmenter(), seed=seed, precision="auto")
+            # float32: bfloat16 autocast keeps the held-out IoU (results/perception-bf16) but
+            # does not pay at these sizes (17.7 against 17.0 ms per frame, BENCHMARKS.md)
+            segmenter = UncertainSegmenter(load_segmenter(), seed=seed)
         self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
         self.sampler = PartPointSampler(sampler, seed=seed)
         self._seed = seed
