@@ -180,7 +180,8 @@ def test_precision_auto_is_resolved_and_old_files_read_as_fp32():
 
     assert AgentConfig().precision == ("bf16" if cpu_has_bf16() else "fp32")
     assert AgentConfig(device="cuda").precision == "fp32"
-    assert train_config_from_dict({"agent": {}}).agent.precision == "fp32"
+    assert train_config_from_dict({"agent": {}}, saved=True).agent.precision == "fp32"  # an old run's file
+    assert train_config_from_dict({"agent": {}}).agent.precision == AgentConfig().precision  # a new grid trial
     with pytest.raises(ValueError, match="precision"):
         AgentConfig(precision="fp8")
 

@@ -96,7 +96,7 @@ def load_agent(checkpoint: str | Path, device: str = "cpu") -> tuple[TrainConfig
     file (actor and encoder only)."""
     state = load_checkpoint(checkpoint, device)
     try:
-        cfg = train_config_from_dict(state["config"])
+        cfg = train_config_from_dict(state["config"], saved=True)
         dims = state.get("dims") or _dims_from_weights(state["agent"])
         pts = tuple(dims["points_shape"]) if dims["points_shape"] else None
         agent = Agent(dims["obs_dim"], dims["act_dim"], cfg.agent, pts, total_steps=cfg.steps)

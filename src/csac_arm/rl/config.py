@@ -252,8 +252,9 @@ class TrainConfig:
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
 
 
-def train_config_from_dict(d: dict) -> TrainConfig:
-    """The TrainConfig of its ``asdict`` form (a saved run, a grid trial): lists back to tuples."""
+def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:
+    """The TrainConfig of its ``asdict`` form (a grid trial; ``saved``: a run's saved config,
+    whose missing newer fields take the values that run had): lists back to tuples."""
     d = dict(d)
     agent = dict(d.pop("agent", {}))
     if "objects" in d:
@@ -263,5 +264,6 @@ def train_config_from_dict(d: dict) -> TrainConfig:
             agent[k] = tuple(agent[k])
     if agent.get("budget") is not None:
         agent["budget"] = tuple(tuple(p) for p in agent["budget"])
-    agent.setdefault("precision", "fp32")  # runs saved before the field existed were float32
+    if saved:
+        agent.setdefault("precision", "fp32")  # runs saved before the field existed were float32
     return TrainConfig(agent=AgentConfig(**agent), **d)
