@@ -5,7 +5,7 @@ Run it once per source tree to compare IKs, e.g. the mink IK (this tree) beside 
 damped least squares (a worktree of an older commit on PYTHONPATH):
 
     .venv/bin/python benchmarks/ik.py --episodes 50 --json new.json
-    git worktree add /tmp/old c66466a
+    git worktree add /tmp/old b4865ac
     PYTHONPATH=/tmp/old/src .venv/bin/python benchmarks/ik.py --episodes 50 --json old.json
 
 Step time: random actions (fixed seed) on one held-out object per task, only the
