@@ -57,6 +57,26 @@ def test_keep_best_keeps_the_best_validation_policy(tmp_path):
     assert agent.act(np.zeros(agent.obs_dim, np.float32), deterministic=True).shape == (8,)
 
 
+def test_a_run_from_before_newer_fields_resumes(tmp_path):
+    """A run folder whose config.json and checkpoint predate fields added since (here
+    keep_best, precision, compile) resumes; a changed value of an old field is refused."""
+    import json
+
+    cfg = tiny(steps=300)
+    part = Trainer(cfg, tmp_path / "r", progress=False)
+    part.train(stop_after=150)
+    saved = json.loads((tmp_path / "r" / "config.json").read_text())
+    del saved["config"]["keep_best"], saved["config"]["agent"]["compile"]
+    (tmp_path / "r" / "config.json").write_text(json.dumps(saved))
+    state = torch.load(tmp_path / "r" / "checkpoint.pt", weights_only=False)
+    del state["agent"]["config"]["compile"]
+    torch.save(state, tmp_path / "r" / "checkpoint.pt")
+    resumed = Trainer(tiny(steps=300), tmp_path / "r", progress=False)
+    assert resumed.step == 100  # the last checkpoint: the episode end at step 100
+    with pytest.raises(ValueError, match="another config"):
+        Trainer(tiny(steps=300, buffer_size=5000), tmp_path / "r", progress=False)
+
+
 def test_run_folder_has_config_commit_and_logs(tmp_path):
     import json
 

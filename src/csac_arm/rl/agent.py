@@ -201,8 +201,8 @@ class Agent:
                     deterministic_cost=self.deterministic_cost)
 
     def load_state_dict(self, state: dict) -> None:
-        # Files from before these fields: float32; compiling does not change the weights.
-        saved = {"precision": "fp32", "compile": self.cfg.compile, **state["config"]}
+        # Files from before the field were float32; compiling changes speed, not the weights.
+        saved = {"precision": "fp32", **state["config"], "compile": self.cfg.compile}
         if saved != asdict(self.cfg):
             diff = {k: (v, asdict(self.cfg).get(k)) for k, v in saved.items() if asdict(self.cfg).get(k) != v}
             raise ValueError(f"checkpoint was made with another agent config: {diff}")

@@ -37,9 +37,19 @@ def write_run_config(out: Path, cfg: TrainConfig) -> None:
     path = Path(out) / "config.json"
     if path.exists():
         saved = json.loads(path.read_text())["config"]
-        if saved != json.loads(json.dumps(asdict(cfg))):
+        if _comparable(saved, json.loads(json.dumps(asdict(cfg)))) != _comparable(saved, saved):
             raise ValueError(f"{out} holds a run with another config; use another --out (saved: {saved})")
     atomic_write_json(path, dict(config=asdict(cfg), git_commit=git_commit()))
+
+
+def _comparable(saved: dict, cfg: dict) -> dict:
+    """``cfg`` without the fields that ``saved`` predates (a run begun before they existed
+    resumes; the agent's own check still refuses one whose weights would not fit) and
+    without 'compile' (speed, not results)."""
+    out = {k: (_comparable(saved[k], v) if isinstance(v, dict) and isinstance(saved[k], dict) else v)
+           for k, v in cfg.items() if k in saved}
+    out.pop("compile", None)
+    return out
 
 
 def save_checkpoint(path: Path, state: dict) -> None:
