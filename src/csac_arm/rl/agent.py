@@ -72,11 +72,11 @@ class Agent:
                                                                        if self.encoder else [])
 
     # ------------------------------------------------------------------ features
-    def _features(self, obs, points, mask, target: bool = False) -> torch.Tensor:
-        """The update's features: the (compiled) encoder's or the target encoder's, then obs."""
+    def _features(self, obs, points, mask, enc) -> torch.Tensor:
+        """The encoder ``enc``'s point feature (eager for acting, the compiled online or target
+        one in the update) beside the flat observation; obs alone without an encoder."""
         if self.encoder is None:
             return obs
-        enc = self._encoder_target_fwd if target else self._encoder_fwd
         return torch.cat([enc(points, mask), obs], dim=-1)
 
     @torch.no_grad()
@@ -84,7 +84,7 @@ class Agent:
             deterministic: bool = False) -> np.ndarray:
         """One action (A,) for one flat observation (D,) [+ points (N, F), mask (N,)]."""
         t = lambda a: None if a is None else torch.as_tensor(a, device=self.device).unsqueeze(0)  # noqa: E731
-        a, _ = self.actor(self._act_features(t(obs), t(points), t(mask)), deterministic=deterministic)
+        a, _ = self.actor(self._features(t(obs), t(points), t(mask), self.encoder), deterministic=deterministic)
         return a[0].cpu().numpy()
 
     @torch.no_grad()
@@ -93,11 +93,8 @@ class Agent:
         """Actions (N, A) for N observations (N, D) [+ points (N, P, F), mask (N, P)]: one
         forward pass for several environments."""
         t = lambda a: None if a is None else torch.as_tensor(a, device=self.device)  # noqa: E731
-        a, _ = self.actor(self._act_features(t(obs), t(points), t(mask)), deterministic=deterministic)
+        a, _ = self.actor(self._features(t(obs), t(points), t(mask), self.encoder), deterministic=deterministic)
         return a.cpu().numpy()
-
-    def _act_features(self, obs, points, mask) -> torch.Tensor:
-        return obs if self.encoder is None else torch.cat([self.encoder(points, mask), obs], dim=-1)
 
     @property
     def alpha(self) -> float:
@@ -118,12 +115,13 @@ class Agent:
     def _update(self, b: Batch, step: int, actor: bool, n_demo: int) -> dict[str, float]:
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         reward = b.reward - cfg.penalty_weight * b.cost if cfg.method == "sac-penalty" else b.reward
-        feat = self._features(b.obs, b.points, b.mask)
+        feat = self._features(b.obs, b.points, b.mask, self._encoder_fwd)
 
         # --- critics (reward twins, Eq. 21/23) and cost critics (Eq. 22/24), one ensemble
         with torch.no_grad():
-            next_feat = self._features(b.next_obs, b.next_points, b.next_mask, target=True)
-            next_act, next_logp = self._actor_fwd(self._features(b.next_obs, b.next_points, b.next_mask))
+            next_feat = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_target_fwd)
+            next_act, next_logp = self._actor_fwd(self._features(b.next_obs, b.next_points, b.next_mask,
+                                                                 self._encoder_fwd))
             next_q = self._target_fwd(next_feat, next_act)
             y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
             y_c = losses.cost_target(b.cost, b.done, next_q[self.n_reward:], cfg.gamma) \
