@@ -3,11 +3,13 @@ same way for the CLI, the grid and direct use."""
 
 import json
 
+import numpy as np
 import pytest
 import torch
 
+from csac_arm.envs import TASK_NAMES
 from csac_arm.experiments.grid import experiment_from_dict, run_trial, trial_dir
-from csac_arm.rl.config import PAPER_BUDGET, PAPER_BUDGET_FRACTIONS, AgentConfig, TrainConfig
+from csac_arm.rl.config import PAPER_BUDGET, PAPER_BUDGET_FRACTIONS, AgentConfig, TrainConfig, train_config_from_dict
 
 
 def test_point_observations_get_a_trained_encoder_and_flat_ones_none():
@@ -55,3 +57,21 @@ def test_grid_trial_with_point_clouds_trains_a_pointnet(tmp_path):
     moved = [k for k in enc if not torch.equal(enc[k], target[k])]
     assert moved and any(k.startswith("shared.") for k in moved), moved
     assert json.loads((out / "config.json").read_text())["config"]["agent"]["encoder"] == "shared"
+
+
+def test_observation_version_of_new_and_saved_runs():
+    assert TrainConfig().obs_version == 2
+    assert train_config_from_dict({}, saved=True).obs_version == 1  # saved before the field: version 1
+    assert train_config_from_dict({"obs_version": 2}, saved=True).obs_version == 2
+
+
+@pytest.mark.parametrize("task", TASK_NAMES)
+def test_shipped_policy_sees_the_observation_it_was_trained_on(task):
+    from csac_arm.rl.checkpoint import load_agent
+    from csac_arm.rl.env_factory import make_env_for
+    from csac_arm.rl.export import POLICIES_DIR
+    from csac_arm.rl.rollout import evaluate_policy
+
+    cfg, agent = load_agent(POLICIES_DIR / f"{task}.pt")
+    res = evaluate_policy(agent, make_env_for(cfg, "test"), None, episodes=1)
+    assert 0 <= res["success_rate"] <= 1 and np.isfinite(res["energy"]) and res["energy"] > 0

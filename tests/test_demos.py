@@ -20,15 +20,15 @@ def demo_file(tmp_path_factory):
 
 
 def test_demo_file_round_trips(demo_file):
-    buf, meta = load_demos(demo_file, obs_dim=31, act_dim=8)
+    buf, meta = load_demos(demo_file, obs_dim=48, act_dim=8)
     assert meta["task"] == "open-drawer" and meta["episodes"] == 2
     assert buf.size > 40 and np.all(buf.cost[: buf.size] >= 0) and buf.done[: buf.size].sum() <= 2
     with pytest.raises(ValueError, match="the run needs"):
-        load_demos(demo_file, obs_dim=30, act_dim=8)
+        load_demos(demo_file, obs_dim=31, act_dim=8)
     bad = demo_file.with_name("bad.npz")
     bad.write_bytes(b"junk")
     with pytest.raises(ValueError, match="corrupt"):
-        load_demos(bad, 31, 8)
+        load_demos(bad, 48, 8)
 
 
 def test_batch_holds_the_demo_fraction():
@@ -60,8 +60,8 @@ def test_bc_raises_the_demo_likelihood_and_warmup_leaves_the_actor(demo_file):
     from csac_arm.rl.agent import Agent
     from csac_arm.rl.bc import behaviour_cloning
 
-    demos, _ = load_demos(demo_file, 31, 8)
-    agent = Agent(31, 8, AgentConfig(method="csac", hidden=(64, 64)))
+    demos, _ = load_demos(demo_file, 48, 8)
+    agent = Agent(48, 8, AgentConfig(method="csac", hidden=(64, 64)))
     rng = np.random.default_rng(0)
     b = demos.sample(demos.size, rng)
     before = agent.actor.log_prob(b.obs, b.act).mean().item()

@@ -158,3 +158,23 @@ def test_segmentation_labels_object_parts(env_id):
     target = PART_ID[env.unwrapped.scene.obj.target_part]
     assert len(labels) >= 2 and (target in labels or PART_ID["door"] in labels or PART_ID["fixlink"] in labels)
     assert obs["depth"].min() > 0
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+def test_state_observation_versions(env_id):
+    # version 2 adds what the servos do and the tool-to-target vector; version 1 stays as it was
+    env = gym.make(env_id).unwrapped
+    obs, _ = env.reset(seed=3)
+    for _ in range(3):
+        obs, *_ = env.step(env.action_space.sample())
+    sc, d = env.scene, env.data
+    assert obs["task"].shape == (19,) and env.observation_space.contains(obs)
+    np.testing.assert_allclose(obs["task"][-3:], env.target_point() - d.site_xpos[sc.tcp_site], atol=1e-6)
+    np.testing.assert_allclose(obs["target_lead"], env.joint_targets - d.qpos[sc.arm_qpos], atol=1e-6)
+    np.testing.assert_allclose(obs["qvel"], d.qvel[sc.arm_dof], atol=1e-6)
+    assert np.abs(obs["qvel"]).max() > 0
+    old = gym.make(env_id, obs_version=1).unwrapped
+    o1, _ = old.reset(seed=3)
+    assert sorted(o1) == ["gripper", "qpos", "task", "tcp_pose"] and o1["task"].shape == (16,)
+    with pytest.raises(ValueError, match="obs_version"):
+        gym.make(env_id, obs_version=3)

@@ -209,3 +209,17 @@ def test_agent_config_rejects_nonsense():
             raise ValueError("cuda present: skip")
         Agent(4, 2, AgentConfig(device="cuda"))
 
+
+
+def test_lambda_max_bounds_the_multiplier():
+    from csac_arm.rl.agent import Agent
+    from csac_arm.rl.config import AgentConfig
+
+    for multiplier in ("dual", "pid"):
+        agent = Agent(6, 2, AgentConfig(lambda_max=2.0, lambda_lr=1.0, multiplier=multiplier))
+        for _ in range(200):
+            agent.multiplier.update(5.0, 0.0)
+        assert agent.multiplier.value == pytest.approx(2.0)
+    assert Agent(6, 2, AgentConfig(lambda_lr=1.0)).multiplier.update(5.0, 0.0) == pytest.approx(6.0)  # None: unbounded
+    with pytest.raises(ValueError, match="lambda_max"):
+        AgentConfig(lambda_max=0.5, lambda_init=1.0)

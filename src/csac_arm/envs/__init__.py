@@ -4,7 +4,7 @@
 ids, the grid's and the CLI's choices, report and demo order) is derived from it.
 """
 
-from .base import CONTROL_MODES, OBS_MODES, ArmTaskEnv
+from .base import CONTROL_MODES, OBS_MODES, OBS_VERSION, ArmTaskEnv
 from .open_door import OpenDoorEnv
 from .open_drawer import OpenDrawerEnv
 from .turn_valve import TurnValveEnv
@@ -33,5 +33,5 @@ def register_envs() -> None:
                          disable_env_checker=True)
 
 
-__all__ = ["ArmTaskEnv", "CONTROL_MODES", "ENV_IDS", "OBS_MODES", "OpenDoorEnv", "OpenDrawerEnv", "TASKS",
+__all__ = ["ArmTaskEnv", "CONTROL_MODES", "ENV_IDS", "OBS_MODES", "OBS_VERSION", "OpenDoorEnv", "OpenDrawerEnv", "TASKS",
            "TASK_NAMES", "TurnValveEnv", "make_env", "register_envs"]

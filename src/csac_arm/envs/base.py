@@ -43,6 +43,10 @@ from .scene import Scene, compile_scene
 REWARD_VERSION = 2
 """The form of the reward (1: Eq. 34 as first built; 2: r_align on clipped progress and the
 absorbing success term). Demonstrations record it; a run refuses ones made with another."""
+OBS_VERSION = 2
+"""The observation's content (1: qpos, gripper, tcp_pose and the 16-number task state;
+2: also qvel, the servo targets' lead over qpos, and the target relative to the tool).
+A run's saved config records it, so that a policy is always shown what it was trained on."""
 OBS_MODES = ("proprio", "state", "rgbd")
 CONTROL_MODES = ("joint_delta", "ee_delta")
 DEPTH_FAR = 10.0  # depth beyond this (background) is clipped (m)
@@ -67,7 +71,8 @@ class ArmTaskEnv(gym.Env):
 
     def __init__(self, obs_mode: str = "state", control_mode: str = "joint_delta", split: str = "train",
                  config: TaskConfig | None = None, render_mode: str | None = None,
-                 objects: list[ArticulatedObject] | None = None, instance_ids: list[int] | None = None):
+                 objects: list[ArticulatedObject] | None = None, instance_ids: list[int] | None = None,
+                 obs_version: int = OBS_VERSION):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; known: {OBS_MODES}")
         if control_mode not in CONTROL_MODES:
@@ -80,9 +85,12 @@ class ArmTaskEnv(gym.Env):
             config = TaskConfig(reward=self.default_reward, energy_beta=self.default_energy_beta)
         if not isinstance(config, TaskConfig):
             raise ValueError(f"config must be a TaskConfig, got {type(config).__name__}")
+        if obs_version not in (1, OBS_VERSION):
+            raise ValueError(f"unknown obs_version {obs_version!r}; known: 1, {OBS_VERSION}")
         if objects is not None and not objects:
             raise ValueError("objects, when given, must be a non-empty list of ArticulatedObject")
         self.obs_mode, self.control_mode, self.split = obs_mode, control_mode, split
+        self.obs_version = obs_version
         self.cfg, self.render_mode = config, render_mode
         self._objects = list(objects) if objects is not None else None
         self._instance_ids = list(instance_ids) if instance_ids is not None else None
@@ -108,8 +116,13 @@ class ArmTaskEnv(gym.Env):
             "tcp_pose": spaces.Box(np.array([-3] * 3 + [-1] * 4, np.float32), np.array([3] * 3 + [1] * 4, np.float32),
                                    dtype=np.float32),
         }
+        if self.obs_version >= 2:
+            vmax = (2 * lim.max_velocity).astype(np.float32)  # bounds for the space; not clipped
+            obs["qvel"] = spaces.Box(-vmax, vmax, dtype=np.float32)
+            lead = np.float32(self.cfg.max_target_lead)
+            obs["target_lead"] = spaces.Box(-lead, lead, shape=(7,), dtype=np.float32)
         if self.obs_mode == "state":
-            obs["task"] = spaces.Box(-20.0, 20.0, shape=(16,), dtype=np.float32)
+            obs["task"] = spaces.Box(-20.0, 20.0, shape=(16 if self.obs_version == 1 else 19,), dtype=np.float32)
         if self.obs_mode == "rgbd":
             h, w = self.cfg.image_height, self.cfg.image_width
             obs["rgb"] = spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8)
@@ -348,6 +361,11 @@ class ArmTaskEnv(gym.Env):
             "gripper": np.array([d.qpos[sc.finger_qpos].sum()], dtype=np.float32),
             "tcp_pose": np.concatenate([d.site_xpos[sc.tcp_site], quat]).astype(np.float32),
         }
+        if self.obs_version >= 2:
+            # What the servos are doing: the energy is ||qdot||^2 and an action moves the
+            # commanded joints, which lead qpos by up to max_target_lead (Eq. 33).
+            obs["qvel"] = d.qvel[sc.arm_dof].astype(np.float32)
+            obs["target_lead"] = (self._q_target - d.qpos[sc.arm_qpos]).astype(np.float32)
         if self.obs_mode == "state":
             obs["task"] = self.task_state().astype(np.float32)
         if self.obs_mode == "rgbd":
@@ -355,8 +373,10 @@ class ArmTaskEnv(gym.Env):
         return obs
 
     def task_state(self) -> np.ndarray:
-        """Privileged task state (16,): target point (3), target part quat (4), joint axis
-        (3), joint anchor (3), joint position q (1), progress (1), goal q (1)."""
+        """Privileged task state: target point (3), target part quat (4), joint axis (3),
+        joint anchor (3), joint position q (1), progress (1), goal q (1) (16, obs version 1)
+        and, from version 2, the target point relative to the tool centre point (3): the
+        vector a reaching policy must drive to zero, given rather than left to be learned."""
         sc, d = self.scene, self.data
         quat = np.empty(4)
         if sc.grasp_site >= 0:
@@ -365,8 +385,11 @@ class ArmTaskEnv(gym.Env):
             quat[:] = d.xquat[sc.moving_body]
         quat = quat if quat[0] >= 0 else -quat
         q = float(d.qpos[sc.obj_qpos])
-        return np.concatenate([self.target_point(), quat, d.xaxis[sc.obj_joint], d.xanchor[sc.obj_joint],
-                               [q, self._compute_progress(), self._q_goal]])
+        p = self.target_point()
+        parts = [p, quat, d.xaxis[sc.obj_joint], d.xanchor[sc.obj_joint], [q, self._compute_progress(), self._q_goal]]
+        if self.obs_version >= 2:
+            parts.append(p - d.site_xpos[sc.tcp_site])
+        return np.concatenate(parts)
 
     def _cache_renderer(self, key, renderer) -> None:
         self._renderers[key] = renderer

@@ -35,7 +35,7 @@ def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | No
     if cfg.obs != "state":
         raise ValueError(f"{policy_file}: the demo runs state-observation policies; this one uses {cfg.obs!r}")
     env = make_env(cfg.task, obs_mode="state", control_mode=cfg.control_mode, split="test",
-                   render_mode="rgb_array" if video else None,
+                   obs_version=cfg.obs_version, render_mode="rgb_array" if video else None,
                    objects=[load_custom_object(p) for p in objects] or None)
     recorder = VideoRecorder(env, video_episodes) if video else None
     res = evaluate_policy(agent, env, None, episodes, seed=seed, per_episode=True, on_step=recorder)

@@ -19,11 +19,16 @@ SEG_SOURCES = ("gt", "learned")
 POINT_RANGE = 5.0  # metres: bound of the points' coordinates in the observation space
 
 
+PROPRIO = ("qpos", "gripper", "tcp_pose", "qvel", "target_lead")
+"""The env's observation entries a real robot has (the rest is the simulator's state)."""
+
+
 class PartPointCloudWrapper(gym.ObservationWrapper):
     """Wraps a task env made with ``obs_mode='rgbd'``.
 
     Observation: ``points`` (P * N_s, 3 + C) float32 (xyz in the tool frame, one-hot part),
-    ``part_present`` (P,), and the env's ``qpos``, ``gripper``, ``tcp_pose``; with an
+    ``part_present`` (P,), and the env's proprioception (``PROPRIO``: ``qpos``, ``gripper``,
+    ``tcp_pose`` and, at obs version 2, ``qvel`` and ``target_lead``); with an
     ``encoder`` (a frozen PointNet), ``feature`` (128,) instead of the points.
     ``seg_source``: 'gt' uses the simulator's masks (zero uncertainty); 'learned' runs the
     segmenter with K-pass uncertainty.
@@ -49,7 +54,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         self._seed = seed
         self._rays = pixel_rays(base.camera_intrinsics(), base.cfg.image_height, base.cfg.image_width)
         n_pts, dim = self.sampler.out_shape
-        keep = {k: v for k, v in env.observation_space.spaces.items() if k in ("qpos", "gripper", "tcp_pose")}
+        keep = {k: v for k, v in env.observation_space.spaces.items() if k in PROPRIO}
         extra = {"part_present": spaces.Box(0.0, 1.0, shape=(len(sampler.parts),), dtype=np.float32)}
         if encoder is None:
             extra["points"] = spaces.Box(-POINT_RANGE, POINT_RANGE, shape=(n_pts, dim), dtype=np.float32)
@@ -86,7 +91,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
 
     def observation(self, obs: dict) -> dict:
         feats, present = self.part_points(obs)
-        out = {k: obs[k] for k in ("qpos", "gripper", "tcp_pose")}
+        out = {k: obs[k] for k in PROPRIO if k in obs}
         out["part_present"] = present
         if self.encoder is None:
             out["points"] = feats

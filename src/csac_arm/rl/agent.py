@@ -9,6 +9,7 @@ An update reads top to bottom: critics (reward twins, Eq. 21, 23), cost critics 
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import asdict
 
 import numpy as np
@@ -54,8 +55,9 @@ class Agent:
                                       requires_grad=True)
         self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr)
         self.target_entropy = -float(act_dim) if cfg.target_entropy is None else cfg.target_entropy
-        self.multiplier = (PIDLagrange(*cfg.pid_gains, init=cfg.lambda_init) if cfg.multiplier == "pid"
-                           else Lagrange(cfg.lambda_init, cfg.lambda_lr))
+        cap = math.inf if cfg.lambda_max is None else cfg.lambda_max
+        self.multiplier = (PIDLagrange(*cfg.pid_gains, init=cfg.lambda_init, max_value=cap)
+                           if cfg.multiplier == "pid" else Lagrange(cfg.lambda_init, cfg.lambda_lr, cap))
         self.budget = BudgetSchedule(cfg.budget, fractions=cfg.budget_in_fractions, total_steps=total_steps)
         self.episode_cost = float("nan")  # set by the trainer for cost_estimate='episodes'
         self.deterministic_cost = float("nan")  # ... and for 'deterministic'

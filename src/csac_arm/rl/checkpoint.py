@@ -23,12 +23,17 @@ from .config import TrainConfig, train_config_from_dict
 
 
 def git_commit() -> str:
-    """The commit of the code that runs (for provenance); 'unknown' outside a git checkout."""
+    """The commit of the code that runs (for provenance), with '+dirty' when the package's
+    tracked files differ from it; 'unknown' outside a git checkout."""
+    pkg = Path(__file__).resolve().parents[1]
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).resolve().parent).stdout.strip()
+        head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=pkg).stdout.strip()
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+                                 capture_output=True, text=True, check=True, cwd=pkg).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+    return head + ("+dirty" if changed else "")
 
 
 def write_run_config(out: Path, cfg: TrainConfig) -> None:

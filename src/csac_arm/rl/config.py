@@ -72,6 +72,12 @@ class AgentConfig:
     """lambda_0."""
     lambda_lr: float = 1e-3
     """eta of Eq. 26."""
+    lambda_max: float | None = None
+    """Upper bound of lambda (projected dual ascent onto [0, lambda_max]); None: the paper's
+    unbounded multiplier. Under a budget the policy cannot meet while succeeding, an
+    unbounded lambda grows until the energy term outweighs the task (measured:
+    results/cpu-scratch-long, lambda 30-92 and success falling from its peak); a bound
+    keeps the constraint pressing without letting it erase the reward."""
     pid_gains: tuple[float, float, float] = (0.05, 1e-3, 0.01)
     """(Kp, Ki, Kd) of the PID Lagrangian."""
     budget: tuple[tuple[float, float], ...] | None = None
@@ -115,6 +121,8 @@ class AgentConfig:
             raise ValueError(f"unknown multiplier {self.multiplier!r}; known: dual, pid")
         if self.encoder not in ("auto", "none", "shared"):
             raise ValueError(f"unknown encoder {self.encoder!r}; known: auto, none, shared")
+        if self.lambda_init < 0 or (self.lambda_max is not None and self.lambda_max < self.lambda_init):
+            raise ValueError(f"need lambda_max >= lambda_init >= 0, got {self.lambda_max}, {self.lambda_init}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
         # derived: the machine's fast path, recorded resolved in the run's config
@@ -148,6 +156,10 @@ class TrainConfig:
     """'state' (privileged), 'points-gt' (part points from ground-truth masks), 'points'
     (learned segmenter with uncertainty); '-frozen' variants feed the pretrained PointNet
     feature instead of the points (the replay stores 128 numbers, not the cloud)."""
+    obs_version: int = 2
+    """The env's observation content (``envs.OBS_VERSION``): 2 adds qvel, the servo
+    targets' lead and the tool-to-target vector to version 1's. Runs saved before the field
+    existed read as 1, so that their policies are shown what they were trained on."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000
@@ -266,4 +278,5 @@ def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:
         agent["budget"] = tuple(tuple(p) for p in agent["budget"])
     if saved:
         agent.setdefault("precision", "fp32")  # runs saved before the field existed were float32
+        d.setdefault("obs_version", 1)  # and saw version 1's observation
     return TrainConfig(agent=AgentConfig(**agent), **d)

@@ -15,7 +15,8 @@ def make_env_for(cfg: TrainConfig, split: str = "train"):
 
     frozen = cfg.obs.endswith("-frozen")
     kind = cfg.obs.removesuffix("-frozen")
-    kw = dict(obs_mode="state" if kind == "state" else "rgbd", control_mode=cfg.control_mode, split=split)
+    kw = dict(obs_mode="state" if kind == "state" else "rgbd", control_mode=cfg.control_mode, split=split,
+              obs_version=cfg.obs_version)
     if cfg.objects:
         from ..envs.objects import load_custom_object
 
