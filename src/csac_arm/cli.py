@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from .envs import CONTROL_MODES, TASK_NAMES
-from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS
+from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS, POINT_OBS
 
 
 def _add_object(p: argparse.ArgumentParser) -> None:
@@ -146,6 +146,20 @@ def cmd_demos(args) -> int:
                         meta=dict(task=args.task, obs=args.obs, control_mode=args.control_mode, split=args.split))
     print(f"{out}: {len(demos['reward'])} transitions from {args.episodes} episodes, "
           f"success {100 * demos['success'].mean():.0f} %, mean per-step cost {demos['cost'].mean():.4f}")
+    return 0
+
+
+def cmd_distill(args) -> int:
+    from .rl.checkpoint import load_agent
+    from .rl.distill import DistillConfig, run_distill
+
+    cfg = DistillConfig(teacher=args.teacher, obs=args.obs, seed=args.seed, iterations=args.iterations,
+                        episodes=args.episodes, noise=args.noise, val_episodes=args.val_episodes)
+    out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{args.obs}-s{args.seed}"
+    res = run_distill(cfg, out)
+    best = res["history"][res["best_iteration"]]
+    print(f"{out}/policy.pt: iteration {res['best_iteration']}, validation success {100 * best['val_success_rate']:.0f} % "
+          f"({cfg.val_episodes} episodes on sampled objects), energy {best['val_energy']:.1f}")
     return 0
 
 
@@ -298,6 +312,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder (default runs/dagger/TASK-OBS-sSEED)")
     p.set_defaults(func=cmd_dagger)
+
+    p = sub.add_parser("distill", help="a camera (point-cloud) student of a trained state policy by DAgger: the "
+                                       "teacher labels the student's own states; the best iteration on validation")
+    p.add_argument("--teacher", required=True, help="the teacher's policy file (a state-observation policy, e.g. "
+                                                    "src/csac_arm/rl/policies/open-door.pt or a run's best.pt)")
+    p.add_argument("--obs", default="points", choices=list(POINT_OBS), help="points: learned segmenter; points-gt: "
+                                                                            "ground-truth masks")
+    p.add_argument("--iterations", type=int, default=6)
+    p.add_argument("--episodes", type=int, default=30, help="episodes collected per iteration")
+    p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
+    p.add_argument("--val-episodes", type=int, default=20, help="validation episodes per iteration (sampled objects)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="output folder (default runs/distill/TASK-OBS-sSEED)")
+    p.set_defaults(func=cmd_distill)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
     p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")

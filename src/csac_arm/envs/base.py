@@ -352,6 +352,21 @@ class ArmTaskEnv(gym.Env):
 
     # ------------------------------------------------------------------ observations
     def _observe(self) -> dict[str, np.ndarray]:
+        obs = self._proprio(self.obs_version)
+        if self.obs_mode == "state":
+            obs["task"] = self.task_state(self.obs_version).astype(np.float32)
+        if self.obs_mode == "rgbd":
+            obs.update(self.render_hand_camera())
+        return obs
+
+    def state_observation(self, obs_version: int | None = None) -> dict[str, np.ndarray]:
+        """The 'state' observation of the current state (at ``obs_version``, default the
+        env's), whatever this env's obs_mode: what a privileged teacher policy reads beside a
+        camera-observing student."""
+        v = self.obs_version if obs_version is None else obs_version
+        return dict(self._proprio(v), task=self.task_state(v).astype(np.float32))
+
+    def _proprio(self, obs_version: int) -> dict[str, np.ndarray]:
         sc, d = self.scene, self.data
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, d.site_xmat[sc.tcp_site])
@@ -361,18 +376,14 @@ class ArmTaskEnv(gym.Env):
             "gripper": np.array([d.qpos[sc.finger_qpos].sum()], dtype=np.float32),
             "tcp_pose": np.concatenate([d.site_xpos[sc.tcp_site], quat]).astype(np.float32),
         }
-        if self.obs_version >= 2:
+        if obs_version >= 2:
             # What the servos are doing: the energy is ||qdot||^2 and an action moves the
             # commanded joints, which lead qpos by up to max_target_lead (Eq. 33).
             obs["qvel"] = d.qvel[sc.arm_dof].astype(np.float32)
             obs["target_lead"] = (self._q_target - d.qpos[sc.arm_qpos]).astype(np.float32)
-        if self.obs_mode == "state":
-            obs["task"] = self.task_state().astype(np.float32)
-        if self.obs_mode == "rgbd":
-            obs.update(self.render_hand_camera())
         return obs
 
-    def task_state(self) -> np.ndarray:
+    def task_state(self, obs_version: int | None = None) -> np.ndarray:
         """Privileged task state: target point (3), target part quat (4), joint axis (3),
         joint anchor (3), joint position q (1), progress (1), goal q (1) (16, obs version 1)
         and, from version 2, the target point relative to the tool centre point (3): the
@@ -387,7 +398,7 @@ class ArmTaskEnv(gym.Env):
         q = float(d.qpos[sc.obj_qpos])
         p = self.target_point()
         parts = [p, quat, d.xaxis[sc.obj_joint], d.xanchor[sc.obj_joint], [q, self._compute_progress(), self._q_goal]]
-        if self.obs_version >= 2:
+        if (self.obs_version if obs_version is None else obs_version) >= 2:
             parts.append(p - d.site_xpos[sc.tcp_site])
         return np.concatenate(parts)
 

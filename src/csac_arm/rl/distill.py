@@ -1,0 +1,175 @@
+"""Teacher-student distillation of a privileged state policy into a camera policy (DAgger,
+Ross, Gordon & Bagnell 2011).
+
+The teacher is a trained policy file that reads the simulator's state (``obs`` 'state');
+the student reads only what a real robot has: the hand camera's part point cloud (learned
+or ground-truth masks, the paper's FCUW sampler) and proprioception. Every step the env's
+``state_observation`` gives the teacher its view of the same state, and the teacher's mean
+action is the label. Iteration i executes the teacher in a share beta = 0.5^i of the
+episodes (iteration 0: its own trajectories) and the student in the rest, with a little
+Gaussian noise on the executed action for coverage; the student (PointNet + actor, the
+agent's networks) is then fitted on everything collected so far: squared error of its
+mean action, with the PointNet trained through it, and the spread by likelihood with the
+mean held, so that CSAC fine-tuning can start from it.
+
+The teacher is a function of the state, unlike the scripted oracle (whose grasp plan and
+phase counters are not in any observation, which is why DAgger on the oracle stalled:
+results/pilots/README.md). Model selection uses validation episodes on freshly sampled
+objects, never the held-out test ids.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..common.io import atomic_write_csv, atomic_write_json
+from ..common.seeding import seed_everything
+from ..envs import make_env
+from .agent import Agent
+from .buffer import ObsAdapter
+from .checkpoint import git_commit, load_agent, save_policy
+from .config import POINT_OBS, VALIDATION_SEED, TrainConfig
+from .env_factory import make_env_for
+from .networks import LOG_STD_MAX, LOG_STD_MIN
+from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
+
+
+@dataclass(frozen=True)
+class DistillConfig:
+    """One distillation run."""
+
+    teacher: str
+    """Policy file of the teacher (a state-observation policy: `csac-arm train`, shipped)."""
+    obs: str = "points"
+    """The student's observation: 'points' (learned segmenter) or 'points-gt' (true masks)."""
+    seed: int = 0
+    """Seed of everything in the run."""
+    iterations: int = 6
+    """DAgger iterations (iteration 0 executes the teacher)."""
+    episodes: int = 30
+    """Episodes collected per iteration."""
+    noise: float = 0.1
+    """Std of the Gaussian noise on executed actions."""
+    epochs: int = 8
+    """Passes over the aggregated data after each iteration (at least ``min_updates``)."""
+    min_updates: int = 800
+    """Fewest gradient steps after each iteration."""
+    batch_size: int = 128
+    """Minibatch of the student's regression (clouds per step)."""
+    lr: float = 1e-3
+    """Learning rate of the student (Adam, PointNet and actor)."""
+    val_episodes: int = 20
+    """Validation episodes (deterministic student, sampled objects) after each iteration."""
+
+    def __post_init__(self):
+        if self.obs not in POINT_OBS:
+            raise ValueError(f"the student's obs must be one of {POINT_OBS}, got {self.obs!r}")
+        if min(self.iterations, self.episodes, self.val_episodes, self.batch_size) < 1:
+            raise ValueError(f"need iterations, episodes, val_episodes, batch_size >= 1, got {self}")
+        if self.noise < 0 or self.lr <= 0:
+            raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
+
+
+class _Labelled:
+    """Executes the student's (or the teacher's) action; records the teacher's label."""
+
+    def __init__(self, teacher: Agent, teacher_cfg: TrainConfig, student: AgentPolicy, beta, noise, rng):
+        self.teacher, self.student, self.beta, self.noise, self.rng = teacher, student, beta, noise, rng
+        self.version = teacher_cfg.obs_version
+        space = make_env(teacher_cfg.task, obs_mode="state", obs_version=self.version).observation_space
+        self.teacher_adapt = ObsAdapter(space)
+        self.labels: list[np.ndarray] = []
+
+    def reset(self, env) -> None:
+        self.base = env.unwrapped
+        self.low, self.high = env.action_space.low, env.action_space.high
+        self.student.reset(env)
+        self.teacher_acts = bool(self.rng.uniform() < self.beta)
+
+    def act(self, obs) -> np.ndarray:
+        vec = self.teacher_adapt(self.base.state_observation(self.version))[0]
+        label = to_env_action(self.teacher.act(vec, deterministic=True), self.low, self.high).astype(np.float32)
+        self.labels.append(label)
+        a = label if self.teacher_acts else self.student.act(obs)
+        return np.clip(a + self.noise * self.rng.normal(size=a.shape), -1, 1).astype(np.float32)
+
+
+def regress(agent: Agent, data: dict, labels: np.ndarray, updates: int, batch_size: int, rng, opt) -> float:
+    """``updates`` steps of PointNet + actor on (observation, teacher label): squared error of
+    the mean action (through the PointNet), likelihood of the spread with the mean held."""
+    actor, mse = agent.actor, torch.zeros(())
+    t = {k: torch.as_tensor(v) for k, v in data.items()}
+    y = torch.as_tensor(labels)
+    bf16 = agent.cfg.precision == "bf16"
+    for _ in range(updates):
+        idx = torch.as_tensor(rng.integers(0, len(y), size=batch_size))
+        with torch.autocast(agent.device.type, dtype=torch.bfloat16, enabled=bf16):
+            h = actor.body(agent._features(t["obs"][idx], t["points"][idx], t["mask"][idx], agent.encoder))
+        h = h.float()
+        mean = actor.mean(h)
+        a = y[idx]
+        mse = (torch.tanh(mean) - a).pow(2).mean()
+        log_std = actor.log_std(h.detach()).clamp(LOG_STD_MIN, LOG_STD_MAX)
+        u = torch.atanh(a.clamp(-1 + 1e-4, 1 - 1e-4))
+        nll = (0.5 * ((u - mean.detach()) / log_std.exp()) ** 2 + log_std).mean()
+        opt.zero_grad(set_to_none=True)
+        (mse + 1e-3 * nll).backward()
+        opt.step()
+    return float(mse.detach())
+
+
+def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> dict:
+    """Distil ``cfg.teacher`` into a point-cloud student in ``out``: policy.pt (the best
+    iteration on validation, the shipped policy format), progress.csv and distill.json."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    teacher_cfg, teacher = load_agent(cfg.teacher)
+    if teacher_cfg.obs != "state":
+        raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
+    seed_everything(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    sc = replace(teacher_cfg, obs=cfg.obs, seed=cfg.seed, keep_best=False, demos=None, bc_steps=0, critic_warmup=0,
+                 init_policy=None, agent=replace(teacher_cfg.agent, encoder="auto", compile=False))
+    env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, "sample")
+    adapt = ObsAdapter(env.observation_space)
+    agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)
+    opt = torch.optim.Adam(list(agent.actor.parameters()) + list(agent.encoder.parameters()), lr=cfg.lr)
+    data = {k: [] for k in ("obs", "points", "mask")}
+    labels, history, best, t0 = [], [], None, time.perf_counter()
+    for it in range(cfg.iterations):
+        policy = _Labelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), 0.5**it, cfg.noise, rng)
+
+        def record(o, a, r, nxt, term, info):
+            for k, v in zip(data, adapt(o)):
+                data[k].append(v)
+
+        succ = [run_episode(env, policy, seed=int(rng.integers(2**31)), on_step=record).success
+                for _ in tqdm(range(cfg.episodes), desc=f"distill {sc.task} it{it}", unit="ep", disable=not progress)]
+        labels.extend(policy.labels)
+        arrays = {k: np.stack(v) for k, v in data.items()}
+        y = np.stack(labels).astype(np.float32)
+        updates = max(cfg.min_updates, math.ceil(cfg.epochs * len(y) / cfg.batch_size))
+        mse = regress(agent, arrays, y, updates, cfg.batch_size, rng, opt)
+        val = evaluate(AgentPolicy(agent, adapt), val_env, cfg.val_episodes, seed=VALIDATION_SEED)
+        row = dict(iteration=it, samples=len(y), collect_success=float(np.mean(succ)), mse=mse,
+                   wall_s=time.perf_counter() - t0, **{f"val_{k}": v for k, v in val.items()})
+        history.append(row)
+        if progress:
+            tqdm.write(f"it {it}: {len(y)} samples, collect success {row['collect_success']:.2f}, mse {mse:.4f}, "
+                       f"validation success {val['success_rate']:.2f}, energy {val['energy']:.1f}")
+        key = (val["success_rate"], -val["energy"])
+        if best is None or key > best[0]:
+            best = (key, it)
+            save_policy(out / "policy.pt", sc, agent, dict(run=str(out), git_commit=git_commit(), method="distill",
+                                                           teacher=str(cfg.teacher), iteration=it, validation=val,
+                                                           note=f"distilled, iteration {it} of {cfg.iterations}"))
+        atomic_write_json(out / "distill.json", dict(config=asdict(cfg), best_iteration=best[1], history=history))
+        atomic_write_csv(out / "progress.csv", history)
+    return dict(out=str(out), best_iteration=best[1], history=history)
