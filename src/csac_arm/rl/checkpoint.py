@@ -9,6 +9,7 @@ from before that are read by the shapes of their weights.
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import subprocess
@@ -22,9 +23,11 @@ from .agent import Agent
 from .config import TrainConfig, train_config_from_dict
 
 
+@functools.cache
 def git_commit() -> str:
     """The commit of the code that runs (for provenance), with '+dirty' when the package's
-    tracked files differ from it; 'unknown' outside a git checkout."""
+    tracked files differ from it; 'unknown' outside a git checkout. Read once per process
+    (a run's start), so that a commit made while it runs is not claimed for its files."""
     pkg = Path(__file__).resolve().parents[1]
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,

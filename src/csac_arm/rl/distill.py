@@ -59,10 +59,11 @@ class DistillConfig:
     """Std of the Gaussian noise on executed actions."""
     epochs: int = 8
     """Passes over the aggregated data after each iteration (at least ``min_updates``)."""
-    min_updates: int = 800
+    min_updates: int = 400
     """Fewest gradient steps after each iteration."""
-    batch_size: int = 128
-    """Minibatch of the student's regression (clouds per step)."""
+    batch_size: int = 64
+    """Minibatch of the student's regression (clouds per step; a PointNet step at 64 clouds x
+    160 points costs about 60 ms in bfloat16 on the 2-core CPU, at 128 about twice that)."""
     lr: float = 1e-3
     """Learning rate of the student (Adam, PointNet and actor)."""
     val_episodes: int = 20
@@ -130,13 +131,14 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     iteration on validation, the shipped policy format), progress.csv and distill.json."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    commit = git_commit()
     teacher_cfg, teacher = load_agent(cfg.teacher)
     if teacher_cfg.obs != "state":
         raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     sc = replace(teacher_cfg, obs=cfg.obs, seed=cfg.seed, keep_best=False, demos=None, bc_steps=0, critic_warmup=0,
-                 init_policy=None, agent=replace(teacher_cfg.agent, encoder="auto", compile=False))
+                 init_policy=None, agent=replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto"))
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, "sample")
     adapt = ObsAdapter(env.observation_space)
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)
@@ -167,7 +169,7 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         key = (val["success_rate"], -val["energy"])
         if best is None or key > best[0]:
             best = (key, it)
-            save_policy(out / "policy.pt", sc, agent, dict(run=str(out), git_commit=git_commit(), method="distill",
+            save_policy(out / "policy.pt", sc, agent, dict(run=str(out), git_commit=commit, method="distill",
                                                            teacher=str(cfg.teacher), iteration=it, validation=val,
                                                            note=f"distilled, iteration {it} of {cfg.iterations}"))
         atomic_write_json(out / "distill.json", dict(config=asdict(cfg), best_iteration=best[1], history=history))
