@@ -1,8 +1,10 @@
 """`csac-arm demo`, the README's main job: the shipped CSAC policies and the scripted oracle
-on held-out objects of all three tasks, side by side.
+on held-out objects of all three tasks, side by side, and the camera policies (part point
+clouds from the hand camera, ``<task>-points.pt``) where they ship.
 
-Writes into the output folder: a video per task (the policy's first episodes: third-person
-view beside the hand camera), demo_metrics.json, demo_table.md and demo_metrics.png.
+Writes into the output folder: a video per policy (its first episodes: third-person view
+beside the hand camera, a camera policy's sampled part points drawn on it),
+demo_metrics.json, demo_table.md and demo_metrics.png.
 """
 
 from __future__ import annotations
@@ -13,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..common.io import atomic_write_bytes, atomic_write_json
-from ..envs import TASK_NAMES, make_env
-from ..envs.objects import load_custom_object
+from ..envs import TASK_NAMES
 from ..rl.checkpoint import load_agent
+from ..rl.env_factory import make_env_for
 from ..rl.export import POLICIES_DIR
 from ..rl.rollout import evaluate_policy
 from .oracle_eval import evaluate_oracle
@@ -32,18 +34,17 @@ def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | No
     """The shipped policy's metrics on ``episodes`` held-out episodes (or on the custom
     ``objects``), and its video."""
     cfg, agent = load_agent(policy_file)
-    if cfg.obs != "state":
-        raise ValueError(f"{policy_file}: the demo runs state-observation policies; this one uses {cfg.obs!r}")
-    env = make_env(cfg.task, obs_mode="state", control_mode=cfg.control_mode, split="test",
-                   obs_version=cfg.obs_version, render_mode="rgb_array" if video else None,
-                   objects=[load_custom_object(p) for p in objects] or None)
+    if cfg.obs.endswith("-frozen"):
+        raise ValueError(f"{policy_file}: the demo runs state or point-cloud policies; this one uses {cfg.obs!r}")
+    env = make_env_for(cfg, "test", render_mode="rgb_array" if video else None, objects=objects)
     recorder = VideoRecorder(env, video_episodes) if video else None
     res = evaluate_policy(agent, env, None, episodes, seed=seed, per_episode=True, on_step=recorder)
     env.close()
     if recorder is not None:
         recorder.write(video)
     rows = res.pop("episodes")
-    return dict(res, task=cfg.task, who="CSAC policy", episodes=episodes, rows=rows,
+    who = "CSAC policy" if cfg.obs == "state" else f"camera policy ({cfg.obs})"
+    return dict(res, task=cfg.task, who=who, episodes=episodes, rows=rows,
                 video=str(video) if video else None)
 
 
@@ -61,6 +62,9 @@ def run_demo(out: str | Path = "out/demo", episodes: int = 5, seed: int = 0, pol
         pol = policies / f"{task}.pt"
         if pol.exists():
             results.append(rollout_policy(pol, episodes, seed, out / f"{task}.mp4", objects=objects))
+        cam = policies / f"{task}-points.pt"  # the camera policy (part point clouds), where one ships
+        if cam.exists():
+            results.append(rollout_policy(cam, episodes, seed, out / f"{task}-points.mp4", objects=objects))
         orc = evaluate_oracle(task, episodes=episodes, split="test", seed=seed, progress=progress,
                               video=None if pol.exists() else out / f"{task}.mp4", objects=objects)
         results.append(dict(orc, who="scripted oracle"))
@@ -85,7 +89,8 @@ def _figure(results: list[dict], path: Path) -> None:
                                        ("energy", "total energy per episode"))):
         for j, w in enumerate(who):
             vals = [next((r[key] for r in results if r["task"] == t and r["who"] == w), np.nan) for t in TASK_NAMES]
-            ax.bar(np.arange(len(TASK_NAMES)) + 0.4 * j - 0.2, vals, width=0.4, label=w)
+            width = 0.8 / len(who)
+            ax.bar(np.arange(len(TASK_NAMES)) + width * (j + 0.5) - 0.4, vals, width=width, label=w)
         ax.set_xticks(range(len(TASK_NAMES)), TASK_NAMES)
         ax.set_title(label)
     axes[0].legend(fontsize=8)

@@ -52,6 +52,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
         self.sampler = PartPointSampler(sampler, seed=seed)
         self._seed = seed
+        self.last_sample: tuple[np.ndarray, np.ndarray] | None = None
+        """The last observation's sampled points (M, 3) in the world frame and their classes."""
         self._rays = pixel_rays(base.camera_intrinsics(), base.cfg.image_height, base.cfg.image_width)
         n_pts, dim = self.sampler.out_shape
         keep = {k: v for k, v in env.observation_space.spaces.items() if k in PROPRIO}
@@ -87,6 +89,10 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         labels = np.where(depth >= DEPTH_FAR, len(PART_CLASSES) - 1, labels)  # background never counts as a part
         feats, present = self.sampler.sample(tool, labels, unc, consistency_points=world)
         np.clip(feats[:, :3], -POINT_RANGE, POINT_RANGE, out=feats[:, :3])
+        # The sample in the world frame, for drawing it on the camera image (videos, demo).
+        keep = np.repeat(present > 0.5, self.sampler.cfg.n_points)
+        tcp_pos, tcp_rot = d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3)
+        self.last_sample = (to_world(feats[keep, :3], tcp_pos, tcp_rot), feats[keep, 3:].argmax(axis=1))
         return feats, present
 
     def observation(self, obs: dict) -> dict:

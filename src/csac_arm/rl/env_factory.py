@@ -5,10 +5,11 @@ from __future__ import annotations
 from .config import TrainConfig
 
 
-def make_env_for(cfg: TrainConfig, split: str = "train"):
+def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None = None, objects=None):
     """The task env of ``cfg`` on ``split`` ('train', 'sample' or 'test'), wrapped in the
     part point-cloud pipeline for point observations; a Gymnasium id other than the task
-    envs' (e.g. 'Pendulum-v1', for tests) is made as it is."""
+    envs' (e.g. 'Pendulum-v1', for tests) is made as it is. ``objects``: custom object files
+    instead of the run's objects (e.g. a shipped policy on a user's objects)."""
     import gymnasium as gym
 
     from ..envs import make_env
@@ -16,11 +17,12 @@ def make_env_for(cfg: TrainConfig, split: str = "train"):
     frozen = cfg.obs.endswith("-frozen")
     kind = cfg.obs.removesuffix("-frozen")
     kw = dict(obs_mode="state" if kind == "state" else "rgbd", control_mode=cfg.control_mode, split=split,
-              obs_version=cfg.obs_version)
-    if cfg.objects:
+              obs_version=cfg.obs_version, render_mode=render_mode)
+    files = objects or cfg.objects  # given ones replace the run's own (evaluation on other objects)
+    if files:
         from ..envs.objects import load_custom_object
 
-        kw["objects"] = [load_custom_object(p) for p in cfg.objects]
+        kw["objects"] = [load_custom_object(p) for p in files]
     if cfg.task.startswith("csac_arm/"):
         env = gym.make(cfg.task, **kw).unwrapped
     elif "/" in cfg.task or cfg.task.endswith("-v1"):
