@@ -179,3 +179,25 @@ def test_shipped_weights_load():
     assert seg.cfg.in_channels == 3 and not seg.training
     enc = load_encoder()
     assert enc.feature_dim == 128 and not any(p.requires_grad for p in enc.parameters())
+
+
+def test_sampled_points_are_drawn_where_the_camera_sees_them():
+    from csac_arm.experiments.video import PART_COLOURS, video_frame
+
+    env = PartPointCloudWrapper(make_env("open-drawer", obs_mode="rgbd"), seg_source="gt", seed=0)
+    obs, _ = env.reset(seed=2)
+    world, parts = env.last_sample
+    assert len(world) == len(parts) > 0 and PART_ID["handle"] in parts
+    base = env.unwrapped
+    plain = base.render_hand_camera()
+    frame = video_frame(env, obs)
+    assert frame.shape == plain["rgb"].shape  # no render_mode: the hand camera alone
+    # every drawn handle point lies on a pixel the true mask calls handle (or its 3x3 square's neighbour)
+    handle = np.all(frame == PART_COLOURS[PART_ID["handle"]], axis=-1) & ~np.all(plain["rgb"] == frame, axis=-1)
+    assert handle.sum() > 0
+    near = np.zeros_like(handle)
+    ys, xs = np.nonzero(plain["seg"] == PART_ID["handle"])
+    for dy in (-2, -1, 0, 1, 2):
+        for dx in (-2, -1, 0, 1, 2):
+            near[np.clip(ys + dy, 0, near.shape[0] - 1), np.clip(xs + dx, 0, near.shape[1] - 1)] = True
+    assert (handle & near).sum() / handle.sum() > 0.9
