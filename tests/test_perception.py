@@ -201,3 +201,30 @@ def test_sampled_points_are_drawn_where_the_camera_sees_them():
         for dx in (-2, -1, 0, 1, 2):
             near[np.clip(ys + dy, 0, near.shape[0] - 1), np.clip(xs + dx, 0, near.shape[1] - 1)] = True
     assert (handle & near).sum() / handle.sum() > 0.9
+
+
+def test_sampler_ablations_drop_their_weight():
+    from csac_arm.perception.sampling import SAMPLER_VARIANTS
+
+    rng = np.random.default_rng(0)
+    pts, lab = rng.normal(size=(500, 3)), np.full(500, PART_ID["handle"])
+    unc_a, unc_b = rng.uniform(size=500), rng.uniform(size=500)
+    other = rng.normal(size=(500, 3)) + 0.5
+
+    def second_frame(variant, first, unc):
+        s = PartPointSampler(SAMPLER_VARIANTS[variant], seed=1)
+        s.sample(first, lab, unc_a)
+        return s.sample(pts, lab, unc)[0]
+
+    # without frame consistency the previous frame does not matter; with it, it does
+    same = second_frame("fcua-no-consistency", pts, unc_a)
+    np.testing.assert_array_equal(same, second_frame("fcua-no-consistency", other, unc_a))
+    assert not np.array_equal(second_frame("fcua", pts, unc_a), second_frame("fcua", other, unc_a))
+    # without uncertainty weights the uncertainty map does not matter; with them, it does
+    np.testing.assert_array_equal(second_frame("fcua-no-uncertainty", pts, unc_a),
+                                  second_frame("fcua-no-uncertainty", pts, unc_b))
+    assert not np.array_equal(second_frame("fcua", pts, unc_a * 20), second_frame("fcua", pts, unc_b * 20))
+    with pytest.raises(ValueError, match="unknown sampler"):
+        from csac_arm.rl.config import TrainConfig
+
+        TrainConfig(sampler="fcuw")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from .envs import CONTROL_MODES, TASK_NAMES
+from .perception.sampling import SAMPLER_VARIANTS
 from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS, POINT_OBS
 
 
@@ -153,9 +154,9 @@ def cmd_distill(args) -> int:
     from .rl.checkpoint import load_agent
     from .rl.distill import DistillConfig, run_distill
 
-    cfg = DistillConfig(teacher=args.teacher, obs=args.obs, seed=args.seed, iterations=args.iterations,
+    cfg = DistillConfig(teacher=args.teacher, obs=args.obs, sampler=args.sampler, seed=args.seed, iterations=args.iterations,
                         episodes=args.episodes, noise=args.noise, val_episodes=args.val_episodes)
-    out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{args.obs}-s{args.seed}"
+    out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{args.obs}-{args.sampler}-s{args.seed}"
     res = run_distill(cfg, out)
     best = res["history"][res["best_iteration"]]
     print(f"{out}/policy.pt: iteration {res['best_iteration']}, validation success {100 * best['val_success_rate']:.0f} % "
@@ -319,12 +320,14 @@ def build_parser() -> argparse.ArgumentParser:
                                                     "src/csac_arm/rl/policies/open-door.pt or a run's best.pt)")
     p.add_argument("--obs", default="points", choices=list(POINT_OBS), help="points: learned segmenter; points-gt: "
                                                                             "ground-truth masks")
+    p.add_argument("--sampler", default="fcua", choices=list(SAMPLER_VARIANTS),
+                   help="the part point sampler (the paper's fcua, its ablations, the baselines)")
     p.add_argument("--iterations", type=int, default=6)
     p.add_argument("--episodes", type=int, default=30, help="episodes collected per iteration")
     p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
     p.add_argument("--val-episodes", type=int, default=20, help="validation episodes per iteration (sampled objects)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="output folder (default runs/distill/TASK-OBS-sSEED)")
+    p.add_argument("--out", default=None, help="output folder (default runs/distill/TASK-OBS-SAMPLER-sSEED)")
     p.set_defaults(func=cmd_distill)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")

@@ -36,6 +36,11 @@ class SamplerConfig:
     """'fcua' (the paper's), or the baselines 'random', 'fps', 'uniform'."""
     parts: tuple[int, ...] = OBJECT_PARTS
     """Part class ids sampled, in output order (default: all but 'other')."""
+    uncertainty_weights: bool = True
+    """'fcua': weigh points by softmax(U) (Eq. 10); False: w_ua = 1 (the ablation)."""
+    frame_consistency: bool = True
+    """'fcua': weigh points by their distance to the previous frame's sample (Eqs. 11-12);
+    False: w_fc = 1 (the ablation)."""
 
     def __post_init__(self):
         if self.method not in SAMPLERS:
@@ -107,8 +112,8 @@ class PartPointSampler:
             return np.linspace(0, m - 1, n).round().astype(int)
         if method == "fps":
             return farthest_point_indices(pts[idx], n, self.rng)
-        log_w = unc[idx] - unc[idx].max()  # log of softmax(U), up to a constant (Eq. 10)
-        if part in self.queue:  # log2 w_fc = -k_fc d (Eqs. 11-13), in natural log
+        log_w = unc[idx] - unc[idx].max() if self.cfg.uncertainty_weights else np.zeros(m)  # log softmax(U) (Eq. 10)
+        if part in self.queue and self.cfg.frame_consistency:  # log2 w_fc = -k_fc d (Eqs. 11-13), natural log
             log_w = log_w - self.cfg.k_fc * np.log(2.0) * queue_distances(ref[idx], self.queue[part])
         if m < n:
             p = np.exp(log_w - log_w.max())
@@ -143,3 +148,15 @@ def farthest_point_indices(points: np.ndarray, n: int, rng: np.random.Generator)
         chosen[k] = int(dist.argmax())
         dist = np.minimum(dist, ((points - points[chosen[k]]) ** 2).sum(1))
     return chosen
+
+
+SAMPLER_VARIANTS = {
+    "fcua": SamplerConfig(),
+    "fcua-no-uncertainty": SamplerConfig(uncertainty_weights=False),
+    "fcua-no-consistency": SamplerConfig(frame_consistency=False),
+    "random": SamplerConfig(method="random"),
+    "fps": SamplerConfig(method="fps"),
+    "uniform": SamplerConfig(method="uniform"),
+}
+"""The one registry of the sampler rows of the paper's ablation, by name (a run's
+``sampler`` field, the CLI's choices, the tables)."""

@@ -160,6 +160,9 @@ class TrainConfig:
     """The env's observation content (``envs.OBS_VERSION``): 2 adds qvel, the servo
     targets' lead and the tool-to-target vector to version 1's. Runs saved before the field
     existed read as 1, so that their policies are shown what they were trained on."""
+    sampler: str = "fcua"
+    """Point observations: the part point sampler, a name of ``perception.sampling.
+    SAMPLER_VARIANTS`` (the paper's 'fcua', its two ablations, 'random', 'fps', 'uniform')."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000
@@ -236,6 +239,10 @@ class TrainConfig:
             raise ValueError(f"train_split must be 'train' or 'sample' (never the held-out 'test'), got {self.train_split!r}")
         if self.obs not in OBS_KINDS:
             raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
+        from ..perception.sampling import SAMPLER_VARIANTS
+
+        if self.sampler not in SAMPLER_VARIANTS:
+            raise ValueError(f"unknown sampler {self.sampler!r}; known: {list(SAMPLER_VARIANTS)}")
         if self.num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:

@@ -49,6 +49,8 @@ class DistillConfig:
     """Policy file of the teacher (a state-observation policy: `csac-arm train`, shipped)."""
     obs: str = "points"
     """The student's observation: 'points' (learned segmenter) or 'points-gt' (true masks)."""
+    sampler: str = "fcua"
+    """The student's part point sampler (``perception.sampling.SAMPLER_VARIANTS``)."""
     seed: int = 0
     """Seed of everything in the run."""
     iterations: int = 6
@@ -137,8 +139,9 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    sc = replace(teacher_cfg, obs=cfg.obs, seed=cfg.seed, keep_best=False, demos=None, bc_steps=0, critic_warmup=0,
-                 init_policy=None, agent=replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto"))
+    student_agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto")
+    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, seed=cfg.seed, keep_best=False, demos=None,
+                 bc_steps=0, critic_warmup=0, init_policy=None, agent=student_agent)
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, "sample")
     adapt = ObsAdapter(env.observation_space)
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)

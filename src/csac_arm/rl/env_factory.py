@@ -32,7 +32,9 @@ def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None
     if kind == "state":
         return env
     from ..perception.loading import load_encoder
+    from ..perception.sampling import SAMPLER_VARIANTS
     from ..perception.wrapper import PartPointCloudWrapper
 
     return PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned",
-                                 encoder=load_encoder() if frozen else None, seed=cfg.seed)
+                                 sampler=SAMPLER_VARIANTS[cfg.sampler], encoder=load_encoder() if frozen else None,
+                                 seed=cfg.seed)
