@@ -242,3 +242,36 @@ def test_overlapping_parts_are_named(tmp_path):
     with pytest.raises(ValueError, match="overlap.*panel_geom.*stop_geom|overlap.*stop_geom.*panel_geom"):
         load_custom_object(_with_stop(tmp_path, -0.01, 0.0))
     load_custom_object(_with_stop(tmp_path, -0.01, 0.0, self_collision=False))  # the user's way out
+
+
+def test_suite_conventions_set_in_the_description_not_the_mjcf(tmp_path):
+    # the angle unit (a file without <compiler angle="radian"/> is read in degrees, as MuJoCo does)
+    (tmp_path / "flap.xml").write_text(MJCF.replace('<compiler angle="radian"/>', ""))
+    desc = dict(mjcf="flap.xml", joint="flap_hinge", target=0.9, parts={"grip": "handle"}, grasp_site="my_grasp")
+    (tmp_path / "deg.json").write_text(json.dumps(desc))
+    with pytest.raises(ValueError, match="cannot be reached"):
+        load_custom_object(tmp_path / "deg.json")  # range "0 1.8" read as degrees
+    base = load_custom_object(tmp_path / "deg.json", angle="radian")
+    # a grasp frame given in the JSON is the same site as the MJCF's (quat 0.5 0.5 0.5 0.5: x = +y, z = +x)
+    frame = dict(body="grip", pos=[-0.07, -0.34, 0.3], zaxis=[1, 0, 0], xaxis=[0, 1, 0])
+    framed = load_custom_object(tmp_path / "deg.json", angle="radian", grasp_site=frame)
+    # and a placement moves the whole object on the table
+    placed = load_custom_object(tmp_path / "deg.json", angle="radian", placement={"pos": [0, 0, 0.1],
+                                                                                  "euler": [0, 0, 90]})
+    poses = []
+    for obj in (base, framed, placed):
+        env = OpenDoorEnv(objects=[obj], split="test")
+        env.reset(seed=4)
+        s = env.scene.grasp_site
+        poses.append((env.target_point(), env.data.site_xmat[s].reshape(3, 3).copy(),
+                      env.data.xpos[env.scene.root_body].copy()))
+    np.testing.assert_allclose(poses[1][0], poses[0][0], atol=1e-9)
+    np.testing.assert_allclose(poses[1][1], poses[0][1], atol=1e-9)
+    assert poses[2][0][2] == pytest.approx(poses[0][0][2] + 0.1)
+    assert not np.allclose(poses[2][1], poses[0][1])  # turned by 90 degrees about z
+    with pytest.raises(ValueError, match="grasp_site as an object"):
+        load_custom_object(tmp_path / "deg.json", angle="radian", grasp_site=dict(body="grip", pos=[0, 0, 0]))
+    with pytest.raises(ValueError, match="placement"):
+        load_custom_object(tmp_path / "deg.json", angle="radian", placement={"yaw": 90})
+    with pytest.raises(ValueError, match="angle"):
+        load_custom_object(tmp_path / "deg.json", angle="rad")

@@ -9,10 +9,15 @@ The object description is a JSON file (or the same fields as keyword arguments):
       "relative_target": false,          # false: open to target; true: turn by target
       "init_range": [0.0, 0.05],         # initial joint position range
       "parts": {"handle_body": "handle", "door_panel": "door", "carcass": "cabinet"},
-      "grasp_site": "grasp",             # optional: reach target and oracle grasp frame
+      "grasp_site": "grasp",             # optional: reach target and oracle grasp frame, a site
+                                         #   of the MJCF or {"body", "pos", "zaxis", "xaxis"}
+                                         #   (a new site in that body's frame: no MJCF edit)
       "target_part": "handle",           # optional: the part class reached and grasped
-      "self_collision": true             # optional: the object's parts collide with each other
-    }
+      "self_collision": true,            # optional: the object's parts collide with each other
+      "angle": "radian",                 # optional: the MJCF's angle unit, where its file does
+                                         #   not say (MuJoCo's default is degree)
+      "placement": {"pos": [0, 0, 0.3], "euler": [0, 0, 90]}  # optional: m and degrees (xyz),
+    }                                    #   applied to the root on top of its own pose
 
 Keys of ``parts`` are body names (every geom of the body gets the class) or geom names
 (overriding the body's class). Classes: handle, door, cabinet, fixlink, switchlink, other.
@@ -74,7 +79,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     if missing:
         raise ValueError(f"custom object: missing field(s) {missing}; required: {list(required)}")
     unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name", "target_part",
-                           "self_collision"}
+                           "self_collision", "angle", "placement"}
     if unknown:
         raise ValueError(f"custom object: unknown field(s) {sorted(unknown)}")
     mjcf = Path(desc["mjcf"])
@@ -85,6 +90,10 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
         spec = mujoco.MjSpec.from_file(str(mjcf))
     except Exception as err:  # MuJoCo raises ValueError with the parser's message
         raise ValueError(f"custom object: cannot parse {mjcf}: {err}") from err
+    if "angle" in desc:  # suites that set the unit in their own top-level file (robosuite: radian)
+        if desc["angle"] not in ("radian", "degree"):
+            raise ValueError(f"custom object: angle must be 'radian' or 'degree', got {desc['angle']!r}")
+        spec.compiler.degree = desc["angle"] == "degree"
     roots = list(spec.worldbody.bodies)
     if len(roots) != 1:
         raise ValueError(f"custom object: {mjcf} worldbody must hold exactly one body, found {len(roots)}")
@@ -125,6 +134,8 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
         raise ValueError(f"custom object: part map names {stray} are neither bodies nor geoms of {mjcf}")
     roots[0].name = "root"  # the scene places the object by this name
     grasp = desc.get("grasp_site")
+    if isinstance(grasp, dict):
+        grasp = _add_grasp_site(spec, grasp)
     if grasp is not None and spec.site(grasp) is None:
         raise ValueError(f"custom object: grasp_site {grasp!r} not found in {mjcf}")
     init = tuple(float(x) for x in desc.get("init_range", (0.0, 0.0)))
@@ -140,12 +151,62 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
                             parts=parts, grasp_site=grasp, params={"mjcf": str(mjcf)},
                             part=desc.get("target_part"))
     root_pos, root_quat = _check_against_model(obj, mjcf)
+    if "placement" in desc:  # a source whose front is not -x, or whose origin is not on the table
+        root_pos, root_quat = _place(desc["placement"], root_pos, root_quat)
     obj.params.update(root_pos=root_pos, root_quat=root_quat, flipped=flipped, self_collision=self_collision)
     # Two objects of one MJCF file (a cabinet's two doors) differ in joint, target, parts...
     digest = json.dumps(dict(mjcf=str(mjcf.resolve()), **{k: v for k, v in desc.items() if k != "mjcf"}),
                         sort_keys=True, default=str)
     obj.uid = hashlib.sha1(digest.encode()).hexdigest()[:12]
     return obj
+
+
+def _place(placement: dict, pos: list[float], quat: list[float]) -> tuple[list[float], list[float]]:
+    """The root pose (pos, quat) moved by ``placement`` {"pos": m, "euler": degrees, xyz}."""
+    if not isinstance(placement, dict) or not set(placement) <= {"pos", "euler"}:
+        raise ValueError(f"custom object: placement must be {{\"pos\": [x, y, z], \"euler\": [rx, ry, rz]}}, "
+                         f"got {placement!r}")
+    shift = np.asarray(placement.get("pos", (0.0, 0.0, 0.0)), dtype=float)
+    euler = np.radians(np.asarray(placement.get("euler", (0.0, 0.0, 0.0)), dtype=float))
+    if shift.shape != (3,) or euler.shape != (3,):
+        raise ValueError(f"custom object: placement pos and euler must be 3 numbers each, got {placement!r}")
+    turn = np.array([1.0, 0.0, 0.0, 0.0])
+    for axis, angle in zip(np.eye(3), euler):  # extrinsic x, then y, then z
+        q = np.empty(4)
+        mujoco.mju_axisAngle2Quat(q, axis, angle)
+        mujoco.mju_mulQuat(turn, q, turn.copy())
+    rot, out = np.empty(9), np.empty(4)
+    mujoco.mju_quat2Mat(rot, turn)
+    mujoco.mju_mulQuat(out, turn, np.asarray(quat, dtype=float))
+    return (shift + rot.reshape(3, 3) @ np.asarray(pos, dtype=float)).tolist(), out.tolist()
+
+
+def _add_grasp_site(spec, frame: dict) -> str:
+    """A grasp site described in the JSON instead of the MJCF: {"body": name, "pos": [x, y, z],
+    "zaxis": approach direction into the part, "xaxis": the fingers' closing axis}, all in
+    the body's frame. Returns its name."""
+    need = ("body", "pos", "zaxis", "xaxis")
+    if set(frame) != set(need):
+        raise ValueError(f"custom object: grasp_site as an object needs exactly the fields {list(need)}, "
+                         f"got {sorted(frame)}")
+    body = spec.body(frame["body"])
+    if body is None:
+        raise ValueError(f"custom object: grasp_site body {frame['body']!r} not found")
+    z, x = (np.asarray(frame[k], dtype=float) for k in ("zaxis", "xaxis"))
+    if z.shape != (3,) or x.shape != (3,) or np.linalg.norm(z) == 0 or np.linalg.norm(x) == 0:
+        raise ValueError(f"custom object: grasp_site zaxis and xaxis must be non-zero 3-vectors, got {z}, {x}")
+    z = z / np.linalg.norm(z)
+    x = x - np.dot(x, z) * z
+    if np.linalg.norm(x) < 1e-6:
+        raise ValueError("custom object: grasp_site xaxis must not be parallel to zaxis")
+    x = x / np.linalg.norm(x)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.column_stack([x, np.cross(z, x), z]).reshape(-1))
+    name = "grasp_site"
+    while spec.site(name) is not None:
+        name += "_"
+    body.add_site(name=name, pos=[float(v) for v in frame["pos"]], quat=quat.tolist(), size=[0.005, 0.005, 0.005])
+    return name
 
 
 def _flip_joint(joint, target: float, init: tuple[float, float]) -> tuple[float, tuple[float, float]]:
