@@ -1,9 +1,11 @@
 """Ship the best CSAC policy per task of a runs folder for `csac-arm demo`.
 
 Best = highest validation success rate (val.json: sampled objects, never the test ids),
-then lowest validation energy, among the 'csac-<init>' trials of each task; the table
-reports the same trial's test evaluation (eval.json). Writes src/csac_arm/rl/policies/<task>.pt (actor and
-provenance only) and src/csac_arm/rl/policies/README.md (which run, commit and evaluation).
+then lowest validation energy, among the 'csac-<init>' trials of each task, each trial's
+final policy and, where the run kept one, its best periodic policy (best.pt, with
+best_val.json / best_eval.json); the table reports the chosen policy's test evaluation.
+Writes src/csac_arm/rl/policies/<task>.pt (actor and provenance only) and
+src/csac_arm/rl/policies/README.md (which run, commit and evaluation).
 
     .venv/bin/python scripts/ship_policies.py runs/cpu --init demo --command "csac-arm reproduce --config configs/cpu.json"
 """
@@ -31,18 +33,18 @@ def main() -> None:
              "| task | run | commit | held-out success | total energy | steps to success | episodes |",
              "|---|---|---|---|---|---|---|"]
     for task_dir in sorted(p for p in Path(args.runs).iterdir() if (p / f"csac-{args.init}").is_dir()):
-        trials = [t for t in sorted((task_dir / f"csac-{args.init}").glob("seed*"))
-                  if (t / "eval.json").exists() and (t / "val.json").exists()]
-        if not trials:
+        cands = []  # (policy, its validation, its test evaluation)
+        for t in sorted((task_dir / f"csac-{args.init}").glob("seed*")):
+            for pol, v, e in ((t, "val.json", "eval.json"), (t / "best.pt", "best_val.json", "best_eval.json")):
+                if (t / v).exists() and (t / e).exists():
+                    cands.append((pol, json.loads((t / v).read_text()), json.loads((t / e).read_text())))
+        if not cands:
             continue
-        ev = {t: json.loads((t / "eval.json").read_text()) for t in trials}
-        val = {t: json.loads((t / "val.json").read_text()) for t in trials}
-        best = max(trials, key=lambda t: (val[t]["success_rate"], -val[t]["energy"]))  # selected on validation
+        best, _, e = max(cands, key=lambda c: (c[1]["success_rate"], -c[1]["energy"]))  # selected on validation
         prov = ship_policy(best, POLICIES_DIR / f"{task_dir.name}.pt", note=args.command)
-        e = ev[best]
         lines.append(f"| {task_dir.name} | `{best}` | {prov['git_commit'][:10]} | {100 * e['success_rate']:.0f} % | "
                      f"{e['energy']:.1f} | {e['steps_to_success']:.1f} | {e['eval_episodes']} |")
-        print(f"{task_dir.name}: shipped {best} (success {100 * e['success_rate']:.0f} %, energy {e['energy']:.1f})")
+        print(f"{task_dir.name}: shipped {best} (test success {100 * e['success_rate']:.0f} %, energy {e['energy']:.1f})")
     atomic_write_bytes(POLICIES_DIR / "README.md", ("\n".join(lines) + "\n").encode())
 
 

@@ -5,8 +5,9 @@ skipping finished ones, and writes each trial's held-out evaluation.
 A grid writes ``RUNS/experiment-<name>.json``; a trial's folder is ``RUNS/<task>/<method>-<init>/seed<k>``: the trainer's files
 (config.json with the git commit, checkpoint.pt, progress.csv, tb/) plus ``eval.json``
 (the final evaluation; its presence marks the trial finished) and ``val.json`` (the
-validation evaluation that selects shipped policies). Re-running a grid resumes
-unfinished trials from their last checkpoint.
+validation evaluation that selects shipped policies), and for a run that kept its best
+periodic policy (``keep_best``: best.pt) the same two of it, ``best_eval.json`` and
+``best_val.json``. Re-running a grid resumes unfinished trials from their last checkpoint.
 """
 
 from __future__ import annotations
@@ -183,6 +184,12 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
         val = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.val_episodes, split="sample",
                                   seed=VALIDATION_SEED, per_episode=True)
         atomic_write_json(out / "val.json", val)
+    if (out / "best.pt").exists():  # keep_best's policy, measured the same way (ship_policies picks on val)
+        if exp.val_episodes > 0:
+            atomic_write_json(out / "best_val.json", evaluate_checkpoint(
+                out / "best.pt", episodes=exp.val_episodes, split="sample", seed=VALIDATION_SEED, per_episode=True))
+        atomic_write_json(out / "best_eval.json", evaluate_checkpoint(
+            out / "best.pt", episodes=exp.eval_episodes, split=exp.eval_split, per_episode=True))
     res = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.eval_episodes, split=exp.eval_split,
                               per_episode=True)
     res.update(task=task, method=method, init=init, seed=seed, train_wall_s_this_session=wall)

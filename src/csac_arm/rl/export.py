@@ -107,7 +107,8 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     run = checkpoint if checkpoint.is_dir() else checkpoint.parent
     cfg, agent = load_agent(checkpoint)
     meta = json.loads((run / "config.json").read_text()) if (run / "config.json").exists() else {}
-    final = json.loads((run / "eval.json").read_text()) if (run / "eval.json").exists() else None
+    ev = run / ("best_eval.json" if checkpoint.name == "best.pt" else "eval.json")  # keep_best's own evaluation
+    final = json.loads(ev.read_text()) if ev.exists() else None
     if final:
         final = {k: v for k, v in final.items() if k != "episodes"}
     provenance = dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final, note=note)
