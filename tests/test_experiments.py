@@ -30,7 +30,8 @@ def tiny_experiment(path: Path, **kw) -> Path:
 
 
 def test_shipped_configs_load_and_bad_configs_fail_clearly(tmp_path):
-    for name in ("paper", "cpu", "cpu-scratch", "cpu-scratch-long", "cpu-long"):
+    for name in ("paper", "cpu", "cpu-scratch", "cpu-scratch-long", "cpu-long", "cpu-scratch-sac", "cpu-scratch-v2",
+                 "cpu-scratch-v2-sac"):
         exp = load_experiment(ROOT / "configs" / f"{name}.json")
         assert exp.trials() and all(exp.train_config(*t, demos="d").steps > 0 for t in exp.trials())
     paper = load_experiment(ROOT / "configs" / "paper.json")
@@ -225,3 +226,18 @@ def test_reproduce_through_local_ray(tmp_path):
     exp: ExperimentConfig = load_experiment(cfg)
     assert len(run_grid(exp, runs, backend="ray")) == 2
     assert (trial_dir(runs, "open-drawer", "csac", "demo", 0) / "eval.json").stat().st_mtime_ns == stamp
+
+
+def test_grid_trial_with_keep_best_measures_and_ships_its_best_policy(tmp_path):
+    from csac_arm.rl.export import ship_policy
+
+    raw = json.loads(tiny_experiment(tmp_path / "k.json").read_text())
+    raw["train"].update(keep_best=True, eval_split="sample")
+    (tmp_path / "k.json").write_text(json.dumps(raw))
+    runs = tmp_path / "runs"
+    assert main(["reproduce", "--config", str(tmp_path / "k.json"), "--runs", str(runs), "--backend", "local"]) == 0
+    trial = trial_dir(runs, "open-drawer", "csac", "demo", 0)
+    best_val, best_eval = (json.loads((trial / f).read_text()) for f in ("best_val.json", "best_eval.json"))
+    assert best_val["split"] == "sample" and best_eval["split"] == "test" and best_eval["eval_episodes"] == 2
+    prov = ship_policy(trial / "best.pt", tmp_path / "p.pt")
+    assert prov["final_eval"]["checkpoint"].endswith("best.pt")
