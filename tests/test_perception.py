@@ -228,3 +228,30 @@ def test_sampler_ablations_drop_their_weight():
         from csac_arm.rl.config import TrainConfig
 
         TrainConfig(sampler="fcuw")
+
+
+def test_camera_perturbations():
+    from csac_arm.perception.perturb import CameraPerturbation
+
+    rng = np.random.default_rng(0)
+    labels = np.full((20, 30), 5)
+    labels[5:15, 10:20] = PART_ID["handle"]
+    eroded = CameraPerturbation(mask_erosion=2).labels(labels, 5)
+    assert (eroded == PART_ID["handle"]).sum() == 6 * 6 and eroded[7:13, 12:18].tolist() == [[0] * 6] * 6
+    depth = np.full((4, 4), 0.5)
+    depth[0, 0] = 10.0
+    noisy = CameraPerturbation(depth_noise=0.01).depth(depth, 10.0, rng)
+    assert noisy[0, 0] == 10.0 and 0 < np.abs(noisy - depth).max() < 0.01
+    p = CameraPerturbation(colour_shift=0.3)
+    rgb = np.full((2, 2, 3), 100, np.uint8)
+    assert not np.array_equal(p.rgb(rgb, *p.episode(rng)), rgb)
+    assert not CameraPerturbation().active and np.array_equal(CameraPerturbation().labels(labels, 5), labels)
+    with pytest.raises(ValueError, match="mask_erosion"):
+        CameraPerturbation(mask_erosion=-1)
+    # in the wrapper, with true masks: fewer handle pixels, the same observation space
+    plain = PartPointCloudWrapper(make_env("open-drawer", obs_mode="rgbd"), seg_source="gt")
+    eroded_env = PartPointCloudWrapper(make_env("open-drawer", obs_mode="rgbd"), seg_source="gt",
+                                       perturb=CameraPerturbation(mask_erosion=3))
+    a, _ = plain.reset(seed=2)
+    b, _ = eroded_env.reset(seed=2)
+    assert eroded_env.observation_space.contains(b) and not np.array_equal(a["points"], b["points"])

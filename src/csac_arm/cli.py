@@ -185,9 +185,12 @@ def cmd_evaluate(args) -> int:
     from .common.io import atomic_write_json
     from .experiments.evaluate import COLUMNS, evaluate_checkpoint
     from .experiments.tables import format_table
+    from .perception.perturb import CameraPerturbation
 
+    perturb = CameraPerturbation(args.depth_noise, args.colour_shift, args.mask_erosion)
     res = evaluate_checkpoint(args.checkpoint, episodes=args.episodes, split=args.split, seed=args.seed,
-                              per_episode=True, deterministic=not args.stochastic, objects=tuple(args.object or ()))
+                              per_episode=True, deterministic=not args.stochastic, objects=tuple(args.object or ()),
+                              perturb=perturb if perturb.active else None)
     res["name"] = f"{res['method']} ({res['task']})"
     print(format_table([res], COLUMNS))
     out = args.json or str(Path(args.checkpoint).with_suffix("")) + f"-eval-{args.split}.json"
@@ -337,6 +340,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="episode seeds seed, seed + 1, ...")
     p.add_argument("--json", default=None, help="output file (default: beside the checkpoint)")
     p.add_argument("--stochastic", action="store_true", help="sample the policy's actions (default: their mean)")
+    p.add_argument("--depth-noise", type=float, default=0.0, help="camera policies: depth noise std (m) at 1 m, "
+                                                                  "growing with depth^2")
+    p.add_argument("--colour-shift", type=float, default=0.0, help="camera policies: illumination gain and "
+                                                                   "white-balance shift s (gain in [1-s, 1+s])")
+    p.add_argument("--mask-erosion", type=int, default=0, help="camera policies: pixels eroded from every part mask")
     _add_object(p)
     p.set_defaults(func=cmd_evaluate)
 

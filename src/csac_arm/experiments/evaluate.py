@@ -7,7 +7,7 @@ and a printed table.
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from ..rl.checkpoint import load_agent
@@ -20,18 +20,21 @@ COLUMNS = (("policy", "name", ""), ("success", "success_rate", PERCENT), ("steps
 
 
 def evaluate_checkpoint(checkpoint: str | Path, episodes: int = 50, split: str = "test", seed: int = 0,
-                        per_episode: bool = False, deterministic: bool = True, objects: tuple[str, ...] = ()) -> dict:
+                        per_episode: bool = False, deterministic: bool = True, objects: tuple[str, ...] = (),
+                        perturb=None) -> dict:
     """The metrics of ``checkpoint`` over ``episodes`` held-out episodes (seeds seed...);
-    ``objects`` (custom object files) replace the split's objects."""
+    ``objects`` (custom object files) replace the split's objects; ``perturb`` (a
+    ``CameraPerturbation``) degrades a camera policy's frames."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     cfg, agent = load_agent(checkpoint)
     if objects:
         cfg = replace(cfg, objects=tuple(str(o) for o in objects))
-    res = evaluate_policy(agent, make_env_for(cfg, split), None, episodes, seed=seed, per_episode=per_episode,
+    res = evaluate_policy(agent, make_env_for(cfg, split, perturb=perturb), None, episodes, seed=seed, per_episode=per_episode,
                           deterministic=deterministic)
     res.update(checkpoint=str(checkpoint), task=cfg.task, method=cfg.agent.method, obs=cfg.obs,
                control_mode=cfg.control_mode, train_steps=cfg.steps, split=split, eval_episodes=episodes,
-               deterministic=deterministic, objects=list(cfg.objects))
+               deterministic=deterministic, objects=list(cfg.objects),
+               perturb=asdict(perturb) if perturb is not None else None)
     return res
 

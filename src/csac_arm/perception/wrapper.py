@@ -12,6 +12,7 @@ from gymnasium import spaces
 from ..envs.base import DEPTH_FAR, ArmTaskEnv
 from ..envs.objects import PART_CLASSES
 from .lifting import from_world, lift, pixel_rays, to_world
+from .perturb import CameraPerturbation
 from .sampling import PartPointSampler, SamplerConfig
 from .uncertainty import UncertainSegmenter
 
@@ -36,7 +37,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env, seg_source: str = "gt", sampler: SamplerConfig = SamplerConfig(),
                  segmenter: UncertainSegmenter | None = None, encoder: torch.nn.Module | None = None,
-                 seed: int = 0):
+                 seed: int = 0, perturb: CameraPerturbation = CameraPerturbation()):
         super().__init__(env)
         base = env.unwrapped
         if not isinstance(base, ArmTaskEnv) or base.obs_mode != "rgbd":
@@ -52,6 +53,9 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
         self.sampler = PartPointSampler(sampler, seed=seed)
         self._seed = seed
+        self.perturb = perturb
+        self._noise = np.random.default_rng(seed)
+        self._colour = perturb.episode(self._noise)
         self.last_sample: tuple[np.ndarray, np.ndarray] | None = None
         """The last observation's sampled points (M, 3) in the world frame and their classes."""
         self._rays = pixel_rays(base.camera_intrinsics(), base.cfg.image_height, base.cfg.image_width)
@@ -69,6 +73,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         # The queues start empty each episode; the sampler's stream follows the episode seed.
         self.sampler.reset(self._seed if seed is None else seed)
+        self._noise = np.random.default_rng([self._seed if seed is None else seed, 1])  # the camera's noise stream
+        self._colour = self.perturb.episode(self._noise)
         return self.observation(obs), info
 
     def part_points(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -77,10 +83,12 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         depth = obs["depth"]
         if depth.shape != self._rays.shape[:2]:
             raise ValueError(f"depth frame has shape {depth.shape}; the camera gives {self._rays.shape[:2]}")
+        depth = self.perturb.depth(depth, DEPTH_FAR, self._noise)
         if self.seg_source == "gt":
             labels, unc = obs["seg"], np.zeros(depth.shape)
         else:
-            labels, unc, _ = self.segmenter(obs["rgb"], depth)
+            labels, unc, _ = self.segmenter(self.perturb.rgb(obs["rgb"], *self._colour), depth)
+        labels = self.perturb.labels(labels, len(PART_CLASSES) - 1)
         d, sc = base.data, base.scene
         cam_pts = lift(depth, None, self._rays)
         cam_pos, cam_rot = d.cam_xpos[sc.hand_camera], d.cam_xmat[sc.hand_camera].reshape(3, 3)

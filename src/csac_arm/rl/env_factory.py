@@ -5,11 +5,14 @@ from __future__ import annotations
 from .config import TrainConfig
 
 
-def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None = None, objects=None):
+def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None = None, objects=None,
+                 perturb=None):
     """The task env of ``cfg`` on ``split`` ('train', 'sample' or 'test'), wrapped in the
     part point-cloud pipeline for point observations; a Gymnasium id other than the task
     envs' (e.g. 'Pendulum-v1', for tests) is made as it is. ``objects``: custom object files
-    instead of the run's objects (e.g. a shipped policy on a user's objects)."""
+    instead of the run's objects (e.g. a shipped policy on a user's objects); ``perturb``
+    (``perception.perturb.CameraPerturbation``): what a real camera adds, for point
+    observations."""
     import gymnasium as gym
 
     from ..envs import make_env
@@ -30,6 +33,8 @@ def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None
     else:
         env = make_env(cfg.task, **kw)
     if kind == "state":
+        if perturb is not None and perturb.active:
+            raise ValueError("camera perturbations act on point-cloud observations; this run observes the state")
         return env
     from ..perception.loading import load_encoder
     from ..perception.sampling import SAMPLER_VARIANTS
@@ -37,4 +42,4 @@ def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None
 
     return PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned",
                                  sampler=SAMPLER_VARIANTS[cfg.sampler], encoder=load_encoder() if frozen else None,
-                                 seed=cfg.seed)
+                                 seed=cfg.seed, **({"perturb": perturb} if perturb is not None else {}))
