@@ -66,15 +66,21 @@ def test_a_run_from_before_newer_fields_resumes(tmp_path):
     part = Trainer(cfg, tmp_path / "r", progress=False)
     part.train(stop_after=150)
     saved = json.loads((tmp_path / "r" / "config.json").read_text())
-    del saved["config"]["keep_best"], saved["config"]["agent"]["compile"]
+    del saved["config"]["keep_best"], saved["config"]["agent"]["compile"], saved["config"]["agent"]["lambda_max"]
     (tmp_path / "r" / "config.json").write_text(json.dumps(saved))
     state = torch.load(tmp_path / "r" / "checkpoint.pt", weights_only=False)
-    del state["agent"]["config"]["compile"]
+    del state["agent"]["config"]["compile"], state["agent"]["config"]["lambda_max"]
     torch.save(state, tmp_path / "r" / "checkpoint.pt")
     resumed = Trainer(tiny(steps=300), tmp_path / "r", progress=False)
     assert resumed.step == 100  # the last checkpoint: the episode end at step 100
-    with pytest.raises(ValueError, match="another config"):
+    assert json.loads((tmp_path / "r" / "config.json").read_text())["git_commit"] == saved["git_commit"]
+    with pytest.raises(ValueError, match="another config.*buffer_size"):
         Trainer(tiny(steps=300, buffer_size=5000), tmp_path / "r", progress=False)
+    # a field the saved run predates reads as that run had it: version 1's observation
+    del saved["config"]["obs_version"]
+    (tmp_path / "r" / "config.json").write_text(json.dumps(saved))
+    with pytest.raises(ValueError, match="another config.*obs_version"):
+        Trainer(tiny(steps=300), tmp_path / "r", progress=False)
 
 
 def test_run_folder_has_config_commit_and_logs(tmp_path):

@@ -220,6 +220,7 @@ def test_lambda_max_bounds_the_multiplier():
         for _ in range(200):
             agent.multiplier.update(5.0, 0.0)
         assert agent.multiplier.value == pytest.approx(2.0)
+        assert agent.multiplier.update(0.0, 0.5) < 2.0  # no wind-up: it leaves the cap once under budget
     assert Agent(6, 2, AgentConfig(lambda_lr=1.0)).multiplier.update(5.0, 0.0) == pytest.approx(6.0)  # None: unbounded
     with pytest.raises(ValueError, match="lambda_max"):
         AgentConfig(lambda_max=0.5, lambda_init=1.0)

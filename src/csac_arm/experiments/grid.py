@@ -148,8 +148,9 @@ def demo_file(runs: Path, exp: ExperimentConfig, cfg: TrainConfig) -> Path:
     """The task's demonstration file (on the run's training split), made deterministically
     (seed 0) when missing."""
     task, obs, control_mode, split = cfg.task, cfg.obs, cfg.control_mode, cfg.train_split
-    # The reward's version is in the name: demonstrations of an older reward are made anew.
-    path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}-r{REWARD_VERSION}.npz"
+    # The reward's and the observation's versions are in the name: older ones are made anew.
+    v1 = "" if cfg.obs_version == 1 else f"-o{cfg.obs_version}"  # version-1 files keep their names
+    path = Path(runs) / "demos" / f"{task}-{obs}-{control_mode}-{split}-{exp.demo_episodes}-r{REWARD_VERSION}{v1}.npz"
     if not path.exists():
         from ..rl.demos import write_demos
         from ..rl.env_factory import make_env_for
@@ -171,6 +172,7 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     out = trial_dir(runs, task, method, init, seed)
     done = out / "eval.json"
     if done.exists():
+        _evaluate_best(exp, out)  # a trial finished by code older than these files gets them now
         return json.loads(done.read_text())
     base = exp.train_config(task, method, init, seed, demos=None if init == "scratch" else "x")
     demos = str(demo_file(runs, exp, base)) if init == "demo" else None
@@ -184,17 +186,27 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
         val = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.val_episodes, split="sample",
                                   seed=VALIDATION_SEED, per_episode=True)
         atomic_write_json(out / "val.json", val)
-    if (out / "best.pt").exists():  # keep_best's policy, measured the same way (ship_policies picks on val)
-        if exp.val_episodes > 0:
-            atomic_write_json(out / "best_val.json", evaluate_checkpoint(
-                out / "best.pt", episodes=exp.val_episodes, split="sample", seed=VALIDATION_SEED, per_episode=True))
-        atomic_write_json(out / "best_eval.json", evaluate_checkpoint(
-            out / "best.pt", episodes=exp.eval_episodes, split=exp.eval_split, per_episode=True))
+    _evaluate_best(exp, out)
     res = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.eval_episodes, split=exp.eval_split,
                               per_episode=True)
     res.update(task=task, method=method, init=init, seed=seed, train_wall_s_this_session=wall)
     atomic_write_json(done, res)
     return res
+
+
+def _evaluate_best(exp: ExperimentConfig, out: Path) -> None:
+    """keep_best's policy (best.pt) measured as the final one is: best_val.json (validation,
+    what ship_policies selects on) and best_eval.json (the held-out test), where missing."""
+    from .evaluate import evaluate_checkpoint
+
+    if not (out / "best.pt").exists():
+        return
+    if exp.val_episodes > 0 and not (out / "best_val.json").exists():
+        atomic_write_json(out / "best_val.json", evaluate_checkpoint(
+            out / "best.pt", episodes=exp.val_episodes, split="sample", seed=VALIDATION_SEED, per_episode=True))
+    if not (out / "best_eval.json").exists():
+        atomic_write_json(out / "best_eval.json", evaluate_checkpoint(
+            out / "best.pt", episodes=exp.eval_episodes, split=exp.eval_split, per_episode=True))
 
 
 def run_grid(exp: ExperimentConfig, runs: str | Path, backend: str = "local", address: str | None = None,

@@ -50,6 +50,9 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
             # float32: bfloat16 autocast keeps the held-out IoU (results/perception-bf16) but
             # does not pay at these sizes (17.7 against 17.0 ms per frame, BENCHMARKS.md)
             segmenter = UncertainSegmenter(load_segmenter(), seed=seed)
+        if seg_source == "gt" and perturb.colour_shift:
+            raise ValueError("colour_shift changes the RGB frames, which true masks ('points-gt') never read; "
+                             "use it with the learned segmenter ('points')")
         self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
         self.sampler = PartPointSampler(sampler, seed=seed)
         self._seed = seed
@@ -73,7 +76,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         # The queues start empty each episode; the sampler's stream follows the episode seed.
         self.sampler.reset(self._seed if seed is None else seed)
-        self._noise = np.random.default_rng([self._seed if seed is None else seed, 1])  # the camera's noise stream
+        if seed is not None:  # the camera's noise follows the episode seed (an unseeded reset continues it)
+            self._noise = np.random.default_rng([seed, 1])
         self._colour = self.perturb.episode(self._noise)
         return self.observation(obs), info
 

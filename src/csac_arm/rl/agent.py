@@ -18,7 +18,7 @@ import torch
 from ..perception.pointnet import PointNet
 from . import losses
 from .buffer import Batch
-from .config import METHODS, AgentConfig
+from .config import METHODS, SAVED_AGENT_DEFAULTS, AgentConfig
 from .lagrange import Lagrange, PIDLagrange
 from .networks import Actor, EnsembleCritic
 from .schedule import BudgetSchedule
@@ -201,11 +201,14 @@ class Agent:
                     deterministic_cost=self.deterministic_cost)
 
     def load_state_dict(self, state: dict) -> None:
-        # Files from before the field were float32; compiling changes speed, not the weights.
-        saved = {"precision": "fp32", **state["config"], "compile": self.cfg.compile}
-        if saved != asdict(self.cfg):
-            diff = {k: (v, asdict(self.cfg).get(k)) for k, v in saved.items() if asdict(self.cfg).get(k) != v}
-            raise ValueError(f"checkpoint was made with another agent config: {diff}")
+        # Fields a file predates take the value its run had; compiling changes speed, not weights.
+        saved = {**SAVED_AGENT_DEFAULTS, **state["config"], "compile": self.cfg.compile}
+        if "budget" in saved and saved["budget"] is not None:
+            saved["budget"] = tuple(tuple(p) for p in saved["budget"])
+        mine = asdict(self.cfg)
+        diff = {k: (saved.get(k), mine.get(k)) for k in set(saved) | set(mine) if saved.get(k) != mine.get(k)}
+        if diff:
+            raise ValueError(f"checkpoint was made with another agent config (saved, this run): {diff}")
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.critic_target.load_state_dict(state["critic_target"])

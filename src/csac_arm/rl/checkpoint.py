@@ -41,22 +41,43 @@ def git_commit() -> str:
 
 def write_run_config(out: Path, cfg: TrainConfig) -> None:
     """Write ``out/config.json`` (the resolved config and the git commit); a folder that
-    holds a run with another config is an error (use another folder)."""
+    holds a run with another config is an error that names the fields (use another
+    folder). The saved config is read as its run had it (fields it predates at the values
+    that run had), so that e.g. a version-1 observation run is not resumed at version 2.
+    A resumed run keeps its first commit and lists the later ones in ``resumed_commits``."""
     path = Path(out) / "config.json"
+    record = dict(config=asdict(cfg), git_commit=git_commit())
     if path.exists():
-        saved = json.loads(path.read_text())["config"]
-        if _comparable(saved, json.loads(json.dumps(asdict(cfg)))) != _comparable(saved, saved):
-            raise ValueError(f"{out} holds a run with another config; use another --out (saved: {saved})")
-    atomic_write_json(path, dict(config=asdict(cfg), git_commit=git_commit()))
+        old = json.loads(path.read_text())
+        theirs = _jsonable(asdict(train_config_from_dict(old["config"], saved=True)))
+        mine = _jsonable(asdict(cfg))
+        diff = _differences(theirs, mine)
+        if diff:
+            raise ValueError(f"{out} holds a run with another config (saved, this run): {diff}; "
+                             "use another --out")
+        commits = old.get("resumed_commits", [])
+        if git_commit() not in (old.get("git_commit"), *commits):
+            commits = commits + [git_commit()]
+        record = dict(config=asdict(cfg), git_commit=old.get("git_commit", "unknown"),
+                      **({"resumed_commits": commits} if commits else {}))
+    atomic_write_json(path, record)
 
 
-def _comparable(saved: dict, cfg: dict) -> dict:
-    """``cfg`` without the fields that ``saved`` predates (a run begun before they existed
-    resumes; the agent's own check still refuses one whose weights would not fit) and
-    without 'compile' (speed, not results)."""
-    out = {k: (_comparable(saved[k], v) if isinstance(v, dict) and isinstance(saved[k], dict) else v)
-           for k, v in cfg.items() if k in saved}
-    out.pop("compile", None)
+def _jsonable(d: dict) -> dict:
+    return json.loads(json.dumps(d))
+
+
+def _differences(saved: dict, cfg: dict, prefix: str = "") -> dict:
+    """{field: (saved, this run)} of the fields that differ, 'compile' aside (speed, not results)."""
+    out = {}
+    for k in set(saved) | set(cfg):
+        if k == "compile":
+            continue
+        a, b = saved.get(k), cfg.get(k)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out.update(_differences(a, b, f"{prefix}{k}."))
+        elif a != b:
+            out[f"{prefix}{k}"] = (a, b)
     return out
 
 

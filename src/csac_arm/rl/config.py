@@ -271,6 +271,13 @@ class TrainConfig:
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
 
 
+SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None}
+"""AgentConfig fields added after runs were saved, at the value those runs had (float32;
+an unbounded multiplier), for files that predate them."""
+SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua"}
+"""The same for TrainConfig (version 1's observation; the paper's sampler)."""
+
+
 def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:
     """The TrainConfig of its ``asdict`` form (a grid trial; ``saved``: a run's saved config,
     whose missing newer fields take the values that run had): lists back to tuples."""
@@ -283,7 +290,7 @@ def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:
             agent[k] = tuple(agent[k])
     if agent.get("budget") is not None:
         agent["budget"] = tuple(tuple(p) for p in agent["budget"])
-    if saved:
-        agent.setdefault("precision", "fp32")  # runs saved before the field existed were float32
-        d.setdefault("obs_version", 1)  # and saw version 1's observation
+    if saved:  # fields a run's file predates take the value that run had
+        agent = {**SAVED_AGENT_DEFAULTS, **agent}
+        d = {**SAVED_RUN_DEFAULTS, **d}
     return TrainConfig(agent=AgentConfig(**agent), **d)

@@ -61,7 +61,7 @@ def write_demos(path: str | Path, env, episodes: int, noise: float, seed: int, m
     cfg = env.unwrapped.cfg
     save_demos(path, demos, dict(meta, episodes=episodes, noise=noise, seed=seed, obs_dim=int(demos["obs"].shape[1]),
                                  energy_beta=float(cfg.energy_beta), reward_version=REWARD_VERSION,
-                                 reward=asdict(cfg.reward)))
+                                 reward=asdict(cfg.reward), obs_version=int(env.unwrapped.obs_version)))
     return demos
 
 
@@ -75,6 +75,9 @@ def check_demos_fit(meta: dict, env, path) -> None:
     if meta.get("energy_beta", cfg.energy_beta) != cfg.energy_beta:
         raise ValueError(f"demonstrations {path} carry costs at energy_beta {meta['energy_beta']}, "
                          f"the run's env uses {cfg.energy_beta}: {remake}")
+    if meta.get("obs_version", 1) != env.unwrapped.obs_version:
+        raise ValueError(f"demonstrations {path} hold observations of version {meta.get('obs_version', 1)}, the "
+                         f"run's env gives version {env.unwrapped.obs_version}: {remake}")
     if meta.get("reward_version", 1) != REWARD_VERSION or meta.get("reward", asdict(cfg.reward)) != asdict(cfg.reward):
         raise ValueError(f"demonstrations {path} carry rewards of another reward (version "
                          f"{meta.get('reward_version', 1)}, weights {meta.get('reward')}); the run's env uses version "

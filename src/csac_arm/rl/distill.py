@@ -132,9 +132,14 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     """Distil ``cfg.teacher`` into a point-cloud student in ``out``: policy.pt (the best
     iteration on validation, the shipped policy format), progress.csv and distill.json."""
     out = Path(out)
+    if (out / "distill.json").exists():
+        raise ValueError(f"{out} already holds a distillation run (distill.json); use another --out")
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher = load_agent(cfg.teacher)
+    teacher_prov = torch.load(cfg.teacher, map_location="cpu", weights_only=False).get("provenance", {})
+    teacher_prov = {k: v for k, v in teacher_prov.items() if k in ("run", "git_commit", "step", "note", "validation",
+                                                                   "final_eval")}
     if teacher_cfg.obs != "state":
         raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
     seed_everything(cfg.seed)
@@ -173,8 +178,10 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         if best is None or key > best[0]:
             best = (key, it)
             save_policy(out / "policy.pt", sc, agent, dict(run=str(out), git_commit=commit, method="distill",
-                                                           teacher=str(cfg.teacher), iteration=it, validation=val,
+                                                           teacher=str(cfg.teacher), teacher_provenance=teacher_prov,
+                                                           iteration=it, validation=val,
                                                            note=f"distilled, iteration {it} of {cfg.iterations}"))
-        atomic_write_json(out / "distill.json", dict(config=asdict(cfg), best_iteration=best[1], history=history))
+        atomic_write_json(out / "distill.json", dict(config=asdict(cfg), git_commit=commit, teacher=teacher_prov,
+                                                     best_iteration=best[1], history=history))
         atomic_write_csv(out / "progress.csv", history)
     return dict(out=str(out), best_iteration=best[1], history=history)

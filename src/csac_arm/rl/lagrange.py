@@ -53,6 +53,8 @@ class PIDLagrange:
             raise ValueError(f"the cost estimate for the Lagrange update is {cost_estimate}")
         error = cost_estimate - budget
         self.integral = max(0.0, self.integral + error)
+        if self.ki > 0 and math.isfinite(self.max_value):  # no wind-up while lambda sits at its cap
+            self.integral = min(self.integral, self.max_value / self.ki)
         self.smoothed = cost_estimate if self.smoothed is None else self.ema * self.smoothed + (1 - self.ema) * cost_estimate
         deriv = 0.0 if self.previous is None else max(0.0, self.smoothed - self.previous)
         self.previous = self.smoothed
