@@ -241,3 +241,25 @@ def test_grid_trial_with_keep_best_measures_and_ships_its_best_policy(tmp_path):
     assert best_val["split"] == "sample" and best_eval["split"] == "test" and best_eval["eval_episodes"] == 2
     prov = ship_policy(trial / "best.pt", tmp_path / "p.pt")
     assert prov["final_eval"]["checkpoint"].endswith("best.pt")
+
+
+def test_shipped_camera_policy_exports_with_its_pointnet(tmp_path):
+    import onnxruntime as ort
+
+    from csac_arm.rl.buffer import ObsAdapter
+    from csac_arm.rl.checkpoint import load_agent
+    from csac_arm.rl.env_factory import make_env_for
+    from csac_arm.rl.export import POLICIES_DIR, export_onnx, flat_obs
+
+    policy = POLICIES_DIR / "open-door-points.pt"
+    cfg, agent = load_agent(policy)
+    assert cfg.obs == "points" and agent.encoder is not None  # the learned segmenter's masks, PointNet inside
+    spec = export_onnx(policy, tmp_path / "door.onnx")
+    assert set(spec["inputs"]) == {"obs", "points", "mask"}
+    env = make_env_for(cfg, "test")
+    obs, _ = env.reset(seed=3)
+    vec, pts, mask = ObsAdapter(env.observation_space)(obs)
+    ref = agent.act(vec, pts, mask, deterministic=True)
+    out = ort.InferenceSession(str(tmp_path / "door.onnx")).run(
+        None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
+    np.testing.assert_allclose(out, ref, atol=1e-4)

@@ -111,7 +111,10 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     final = json.loads(ev.read_text()) if ev.exists() else None
     if final:
         final = {k: v for k, v in final.items() if k != "episodes"}
-    provenance = dict(run=str(run), git_commit=meta.get("git_commit", "unknown"), final_eval=final, note=note)
+    own = torch.load(checkpoint, map_location="cpu", weights_only=False).get("provenance", {}) \
+        if checkpoint.is_file() else {}  # a policy file (best.pt, distill's policy.pt) says its own commit
+    provenance = dict(run=str(run), git_commit=meta.get("git_commit", own.get("git_commit", "unknown")),
+                      final_eval=final, note=note, **({"source": own} if own else {}))
     save_policy(Path(out), cfg, agent, provenance)
     return provenance
 
