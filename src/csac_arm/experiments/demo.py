@@ -93,7 +93,7 @@ def _figure(results: list[dict], path: Path) -> None:
             ax.bar(np.arange(len(TASK_NAMES)) + width * (j + 0.5) - 0.4, vals, width=width, label=w)
         ax.set_xticks(range(len(TASK_NAMES)), TASK_NAMES)
         ax.set_title(label)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=8, loc="lower left")
     fig.suptitle("Held-out objects: shipped policy vs scripted oracle")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
