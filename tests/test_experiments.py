@@ -133,7 +133,7 @@ def test_export_onnx_matches_pytorch_and_ship_policy(tmp_path):
     assert main(["export", str(tmp_path / "run"), "--onnx", str(tmp_path / "p.onnx"),
                  "--policy", str(tmp_path / "p.pt")]) == 0
     spec = load_spec(tmp_path / "p.onnx")
-    assert spec["inputs"] == {"obs": [31]} and len(spec["action"]["low"]) == 8
+    assert spec["inputs"] == {"obs": [48]} and len(spec["action"]["low"]) == 8  # observation version 2
     sess = ort.InferenceSession(str(tmp_path / "p.onnx"))
     for source in (tmp_path / "run", tmp_path / "p.pt"):  # the checkpoint and the shipped file act alike
         _, agent = load_agent(source)

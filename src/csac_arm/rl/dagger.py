@@ -175,6 +175,7 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
                                               split=tc.train_split, source="dagger", seed=tc.seed,
                                               obs_dim=int(arrays["obs"].shape[1]),
                                               energy_beta=float(env.unwrapped.cfg.energy_beta),
-                                              reward_version=REWARD_VERSION, reward=asdict(env.unwrapped.cfg.reward)))
+                                              reward_version=REWARD_VERSION, reward=asdict(env.unwrapped.cfg.reward),
+                                              obs_version=int(env.unwrapped.obs_version)))
     atomic_write_csv(out / "progress.csv", history)
     return dict(out=str(out), best_iteration=best[1], history=history)
