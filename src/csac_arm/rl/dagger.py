@@ -19,7 +19,6 @@ file that `csac-arm train --demos` reads.
 
 from __future__ import annotations
 
-import io
 import math
 import time
 from dataclasses import asdict, dataclass, field
@@ -29,13 +28,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..common.io import atomic_write_bytes, atomic_write_csv, atomic_write_json
+from ..common.io import atomic_write_csv, atomic_write_json
 from ..common.seeding import seed_everything
 from ..envs.base import REWARD_VERSION
 from ..envs.oracle import ScriptedOracle
 from .agent import Agent
 from .buffer import ObsAdapter
-from .checkpoint import agent_dims, git_commit
+from .checkpoint import git_commit, save_policy
 from .config import VALIDATION_SEED, TrainConfig
 from .demos import save_demos
 from .env_factory import make_env_for
@@ -115,13 +114,17 @@ def regress(agent: Agent, obs: np.ndarray, labels: np.ndarray, updates: int, bat
     return float(mse.detach())
 
 
-def write_policy(path: Path, agent: Agent, cfg: TrainConfig, provenance: dict) -> None:
-    """A policy file in the shipped format (`csac-arm demo`, `evaluate`, `export` read it)."""
-    state = dict(config=asdict(cfg), dims=agent_dims(agent),
-                 agent=dict(actor=agent.actor.state_dict(), encoder=None), provenance=provenance)
-    buf = io.BytesIO()
-    torch.save(state, buf)
-    atomic_write_bytes(path, buf.getvalue())
+def record_iteration(history: list, it: int, samples: int, succ, mse: float, val: dict, t0: float,
+                     progress: bool) -> tuple[float, float]:
+    """Append one DAgger iteration's row (collection, fit, validation) to ``history``, print
+    it, and return its selection key: validation success, then lower energy."""
+    row = dict(iteration=it, samples=samples, collect_success=float(np.mean(succ)), mse=mse,
+               wall_s=time.perf_counter() - t0, **{f"val_{k}": v for k, v in val.items()})
+    history.append(row)
+    if progress:
+        tqdm.write(f"it {it}: {samples} samples, collect success {row['collect_success']:.2f}, mse {mse:.4f}, "
+                   f"validation success {val['success_rate']:.2f}, energy {val['energy']:.1f}")
+    return val["success_rate"], -val["energy"]
 
 
 def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dict:
@@ -156,18 +159,12 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
         updates = max(cfg.min_updates, math.ceil(cfg.epochs * len(x) / cfg.batch_size))
         mse = regress(agent, x, y, updates, cfg.batch_size, rng, opt)
         val = evaluate(AgentPolicy(agent, adapt), val_env, cfg.val_episodes, seed=VALIDATION_SEED)
-        row = dict(iteration=it, samples=len(x), collect_success=float(np.mean(succ)), mse=mse,
-                   wall_s=time.perf_counter() - t0, **{f"val_{k}": v for k, v in val.items()})
-        history.append(row)
-        if progress:
-            tqdm.write(f"it {it}: {len(x)} samples, collect success {row['collect_success']:.2f}, mse {mse:.4f}, "
-                       f"validation success {val['success_rate']:.2f}, energy {val['energy']:.1f}")
-        key = (val["success_rate"], -val["energy"])
+        key = record_iteration(history, it, len(x), succ, mse, val, t0, progress)
         if best is None or key > best[0]:
             best = (key, it)
-            write_policy(out / "policy.pt", agent, tc, dict(run=str(out), git_commit=git_commit(), method="dagger",
-                                                            iteration=it, validation=val,
-                                                            note=f"DAgger iteration {it} of {cfg.iterations}"))
+            save_policy(out / "policy.pt", tc, agent, dict(run=str(out), git_commit=git_commit(), method="dagger",
+                                                           iteration=it, validation=val,
+                                                           note=f"DAgger iteration {it} of {cfg.iterations}"))
         atomic_write_json(out / "dagger.json", dict(config=asdict(cfg), best_iteration=best[1], history=history))
     arrays = {k: np.asarray(v, dtype=np.float32) for k, v in trans.items()}
     arrays["success"] = np.zeros(0, bool)  # per-episode flags are in dagger.json

@@ -36,6 +36,7 @@ from .agent import Agent
 from .buffer import ObsAdapter
 from .checkpoint import git_commit, load_agent, save_policy
 from .config import POINT_OBS, VALIDATION_SEED, TrainConfig
+from .dagger import record_iteration
 from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
@@ -168,13 +169,7 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         updates = max(cfg.min_updates, math.ceil(cfg.epochs * len(y) / cfg.batch_size))
         mse = regress(agent, arrays, y, updates, cfg.batch_size, rng, opt)
         val = evaluate(AgentPolicy(agent, adapt), val_env, cfg.val_episodes, seed=VALIDATION_SEED)
-        row = dict(iteration=it, samples=len(y), collect_success=float(np.mean(succ)), mse=mse,
-                   wall_s=time.perf_counter() - t0, **{f"val_{k}": v for k, v in val.items()})
-        history.append(row)
-        if progress:
-            tqdm.write(f"it {it}: {len(y)} samples, collect success {row['collect_success']:.2f}, mse {mse:.4f}, "
-                       f"validation success {val['success_rate']:.2f}, energy {val['energy']:.1f}")
-        key = (val["success_rate"], -val["energy"])
+        key = record_iteration(history, it, len(y), succ, mse, val, t0, progress)
         if best is None or key > best[0]:
             best = (key, it)
             save_policy(out / "policy.pt", sc, agent, dict(run=str(out), git_commit=commit, method="distill",
