@@ -21,6 +21,10 @@ def test_point_observations_get_a_trained_encoder_and_flat_ones_none():
         TrainConfig(obs="points-gt", agent=AgentConfig(encoder="none"))
     with pytest.raises(ValueError, match="needs point-cloud observations"):
         TrainConfig(obs="state", agent=AgentConfig(encoder="shared"))
+    assert TrainConfig(obs="points", agent=AgentConfig(point_centroids=True)).agent.point_centroids
+    for obs in ("state", "points-frozen"):
+        with pytest.raises(ValueError, match="point_centroids needs point-cloud"):
+            TrainConfig(obs=obs, agent=AgentConfig(point_centroids=True))
 
 
 def test_demos_start_at_once_and_the_budget_defaults_to_the_papers():

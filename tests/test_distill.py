@@ -29,12 +29,13 @@ def test_state_observation_of_a_camera_env_is_the_state_envs(version):
 
 def test_distill_writes_a_point_cloud_policy(tmp_path):
     cfg = DistillConfig(teacher=str(POLICIES_DIR / "open-door.pt"), obs="points-gt", iterations=2, episodes=2,
-                        val_episodes=1, min_updates=30, epochs=1, noise=0.0)
+                        val_episodes=1, min_updates=30, epochs=1, noise=0.0, centroids=True)
     res = run_distill(cfg, tmp_path)
     rows = res["history"]
     assert [r["iteration"] for r in rows] == [0, 1] and rows[1]["samples"] > rows[0]["samples"] > 0
     assert all(np.isfinite(r["mse"]) for r in rows)
     student_cfg, student = load_agent(tmp_path / "policy.pt")
     assert student_cfg.obs == "points-gt" and student.encoder is not None and student.points_shape is not None
+    assert student_cfg.agent.point_centroids and student.encoder.centroids
     with pytest.raises(ValueError, match="student.s obs"):
         DistillConfig(teacher="x.pt", obs="state")

@@ -152,7 +152,8 @@ def test_export_onnx_matches_pytorch_and_ship_policy(tmp_path):
 
 
 @pytest.mark.slow
-def test_export_with_point_cloud_encoder(tmp_path):
+@pytest.mark.parametrize("centroids", [False, True])
+def test_export_with_point_cloud_encoder(tmp_path, centroids):
     import onnxruntime as ort
     import torch
 
@@ -163,12 +164,14 @@ def test_export_with_point_cloud_encoder(tmp_path):
     from csac_arm.rl.trainer import Trainer
 
     cfg = TrainConfig(task="open-drawer", obs="points-gt", steps=60, start_steps=30, update_after=30, batch_size=16,
-                      eval_every=0, checkpoint_every=100, agent=AgentConfig(hidden=(32, 32), encoder="shared"))
+                      eval_every=0, checkpoint_every=100,
+                      agent=AgentConfig(hidden=(32, 32), encoder="shared", point_centroids=centroids))
     trainer = Trainer(cfg, tmp_path / "run", progress=False)
     trainer.train()
     spec = export_onnx(tmp_path / "run", tmp_path / "p.onnx")
     assert set(spec["inputs"]) == {"obs", "points", "mask"}
     _, agent = load_agent(tmp_path / "run")
+    assert agent.encoder.centroids == centroids
     obs, _ = trainer.env.reset(seed=0)
     vec, pts, mask = trainer.adapt(obs)
     ref = agent.act(vec, pts, mask, deterministic=True)

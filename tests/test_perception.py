@@ -130,6 +130,27 @@ def test_pointnet_is_permutation_invariant_and_respects_mask():
         net(torch.randn(2, 160, 4))
 
 
+def test_pointnet_centroids_are_the_masked_class_means():
+    torch.manual_seed(0)
+    net = PointNet(in_dim=9, centroids=True)
+    x = torch.zeros(2, 12, 9)
+    x[..., :3] = torch.randn(2, 12, 3)
+    x[:, :6, 3] = 1  # class 0 (handle): points 0-5; class 2: points 6-11; the rest have none
+    x[:, 6:, 5] = 1
+    mask = torch.ones(2, 12, dtype=torch.bool)
+    mask[:, 4:6] = False  # masked points leave the mean
+    f = net(x, mask)
+    assert f.shape == (2, 128 + 3 * 6) and net.feature_dim == 146
+    c = f[:, 128:].reshape(2, 6, 3)
+    torch.testing.assert_close(c[:, 0], x[:, :4, :3].mean(1))
+    torch.testing.assert_close(c[:, 2], x[:, 6:, :3].mean(1))
+    assert torch.all(c[:, [1, 3, 4, 5]] == 0)
+    perm = torch.randperm(12)
+    torch.testing.assert_close(net(x[:, perm], mask[:, perm]), f)
+    with torch.autocast("cpu", dtype=torch.bfloat16):  # the centroids stay float32 under autocast
+        torch.testing.assert_close(net(x, mask)[:, 128:], f[:, 128:])
+
+
 @pytest.mark.parametrize("task", ["open-door", "turn-valve"])
 def test_wrapper_observation_in_space(task):
     env = PartPointCloudWrapper(make_env(task, obs_mode="rgbd"), seg_source="gt")

@@ -155,8 +155,10 @@ def cmd_distill(args) -> int:
     from .rl.distill import DistillConfig, run_distill
 
     cfg = DistillConfig(teacher=args.teacher, obs=args.obs, sampler=args.sampler, seed=args.seed, iterations=args.iterations,
-                        episodes=args.episodes, noise=args.noise, val_episodes=args.val_episodes)
-    out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{args.obs}-{args.sampler}-s{args.seed}"
+                        episodes=args.episodes, noise=args.noise, val_episodes=args.val_episodes,
+                        centroids=args.centroids)
+    tag = f"{args.obs}-{args.sampler}" + ("-c" if args.centroids else "")
+    out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{tag}-s{args.seed}"
     res = run_distill(cfg, out)
     best = res["history"][res["best_iteration"]]
     print(f"{out}/policy.pt: iteration {res['best_iteration']}, validation success {100 * best['val_success_rate']:.0f} % "
@@ -329,8 +331,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=30, help="episodes collected per iteration")
     p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
     p.add_argument("--val-episodes", type=int, default=20, help="validation episodes per iteration (sampled objects)")
+    p.add_argument("--centroids", action="store_true", help="the student's PointNet feature also carries the part "
+                                                            "centroids (the handle's offset from the tool)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=None, help="output folder (default runs/distill/TASK-OBS-SAMPLER-sSEED)")
+    p.add_argument("--out", default=None, help="output folder (default runs/distill/TASK-OBS-SAMPLER[-c]-sSEED)")
     p.set_defaults(func=cmd_distill)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")

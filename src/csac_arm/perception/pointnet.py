@@ -12,9 +12,15 @@ class PointNet(nn.Module):
     The shared MLP acts on every point alike and max pooling is symmetric, so the
     feature does not depend on the points' order. Masked points are left out of the
     pool; a cloud with no real point gives the feature of an all-zero pool.
+
+    ``centroids``: the feature also carries each part class's centroid (the mean xyz of its
+    real points, by the one-hot columns; zero for a class with none), 3 * C more numbers.
+    Max pooling keeps which features occur, not precisely where: a grasp needs the handle's
+    offset from the tool to about a centimetre, which the mean gives directly.
     """
 
-    def __init__(self, in_dim: int, feature_dim: int = 128, widths=(64, 128, 256), fc: int = 256):
+    def __init__(self, in_dim: int, feature_dim: int = 128, widths=(64, 128, 256), fc: int = 256,
+                 centroids: bool = False):
         super().__init__()
         layers, d = [], in_dim
         for w in widths:
@@ -22,7 +28,8 @@ class PointNet(nn.Module):
             d = w
         self.shared = nn.Sequential(*layers)
         self.head = nn.Sequential(nn.Linear(d, fc), nn.ReLU(), nn.Linear(fc, feature_dim))
-        self.in_dim, self.feature_dim = in_dim, feature_dim
+        self.centroids = centroids
+        self.in_dim, self.feature_dim = in_dim, feature_dim + (3 * (in_dim - 3) if centroids else 0)
 
     def forward(self, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
         if points.ndim != 3 or points.shape[-1] != self.in_dim:
@@ -33,4 +40,11 @@ class PointNet(nn.Module):
             h = torch.nan_to_num(h.amax(dim=1), neginf=0.0)
         else:
             h = h.amax(dim=1)
-        return self.head(h)
+        out = self.head(h)
+        if not self.centroids:
+            return out
+        with torch.autocast(points.device.type, enabled=False):  # a metre to 1 mm needs float32
+            p = points.float()
+            w = p[..., 3:] if mask is None else p[..., 3:] * mask.float().unsqueeze(-1)  # (B, N, C)
+            c = torch.einsum("bnc,bnd->bcd", w, p[..., :3]) / w.sum(1).clamp_min(1.0).unsqueeze(-1)
+        return torch.cat([out.float(), c.flatten(1)], dim=-1)

@@ -39,7 +39,8 @@ class Agent:
         cfg = cfg.for_points(points_shape is not None)  # resolves encoder 'auto'
         self.cfg, self.act_dim, self.device = cfg, act_dim, torch.device(cfg.device)
         self.obs_dim, self.points_shape = obs_dim, points_shape
-        self.encoder = PointNet(points_shape[1]).to(self.device) if cfg.encoder == "shared" else None
+        self.encoder = (PointNet(points_shape[1], centroids=cfg.point_centroids).to(self.device)
+                        if cfg.encoder == "shared" else None)
         feat = obs_dim + (self.encoder.feature_dim if self.encoder is not None else 0)
         self.n_reward = 2
         members = 4 if cfg.method == "csac" else 2

@@ -99,6 +99,10 @@ class AgentConfig:
     """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
     reads its features detached); 'none' for flat observations (state, or the frozen
     encoder's feature from the observation wrapper); 'auto' picks by the observation."""
+    point_centroids: bool = False
+    """Point clouds: the PointNet's feature also carries each part class's centroid in the
+    tool frame (``perception.pointnet.PointNet``): the handle's offset from the tool, which a
+    grasp needs to about a centimetre and a max pool blurs (results/distill, drawer)."""
     device: str = "cpu"
     """'cpu' or 'cuda' (when available)."""
     precision: str = "auto"
@@ -133,6 +137,9 @@ class AgentConfig:
     def for_points(self, has_points: bool) -> "AgentConfig":
         """This config with encoder 'auto' resolved for observations with (or without) a
         point cloud; an encoder that cannot fit them is an error."""
+        if self.point_centroids and not has_points:
+            raise ValueError("point_centroids needs point-cloud observations read by the agent's own PointNet "
+                             "(obs 'points' or 'points-gt')")
         if self.encoder == "auto":
             return replace(self, encoder="shared" if has_points else "none")
         if has_points and self.encoder == "none":
@@ -271,9 +278,9 @@ class TrainConfig:
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
 
 
-SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None}
+SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
-an unbounded multiplier), for files that predate them."""
+an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua"}
 """The same for TrainConfig (version 1's observation; the paper's sampler)."""
 

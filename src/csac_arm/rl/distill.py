@@ -71,6 +71,8 @@ class DistillConfig:
     """Learning rate of the student (Adam, PointNet and actor)."""
     val_episodes: int = 20
     """Validation episodes (deterministic student, sampled objects) after each iteration."""
+    centroids: bool = False
+    """The student's PointNet feature also carries the part centroids (``AgentConfig.point_centroids``)."""
 
     def __post_init__(self):
         if self.obs not in POINT_OBS:
@@ -145,7 +147,8 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    student_agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto")
+    student_agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto",
+                            point_centroids=cfg.centroids)
     sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, seed=cfg.seed, keep_best=False, demos=None,
                  bc_steps=0, critic_warmup=0, init_policy=None, agent=student_agent)
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, "sample")
