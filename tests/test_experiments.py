@@ -266,3 +266,17 @@ def test_shipped_camera_policy_exports_with_its_pointnet(tmp_path):
     out = ort.InferenceSession(str(tmp_path / "door.onnx")).run(
         None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
     np.testing.assert_allclose(out, ref, atol=1e-4)
+
+
+def test_task_agent_overrides_the_shared_agent_fields_for_its_task_only():
+    exp = ExperimentConfig(name="t", tasks=("open-door", "turn-valve"), methods=("csac",), seeds=(0,),
+                           agent={"budget": [[0, 0.05]], "lambda_max": 20.0},
+                           task_agent={"turn-valve": {"budget": [[0, 0.01]]}})
+    door = exp.train_config("open-door", "csac", "demo", 0, demos="x").agent
+    valve = exp.train_config("turn-valve", "csac", "demo", 0, demos="x").agent
+    assert door.budget == ((0, 0.05),) and valve.budget == ((0, 0.01),)
+    assert valve.lambda_max == 20.0 and valve.method == "csac"
+    with pytest.raises(ValueError, match=r"task_agent names task\(s\) \['open-drawer'\]"):
+        ExperimentConfig(name="t", tasks=("open-door",), task_agent={"open-drawer": {}})
+    with pytest.raises(ValueError, match=r"unknown task_agent\[open-door\] field\(s\) \['budgte'\]"):
+        ExperimentConfig(name="t", tasks=("open-door",), task_agent={"open-door": {"budgte": []}})

@@ -123,3 +123,29 @@ def test_deterministic_episodes_feed_the_multiplier(tmp_path):
     assert trainer.agent.deterministic_cost == pytest.approx(det_row["ep_cost_per_step"])
     with pytest.raises(ValueError, match="deterministic episodes"):
         TrainConfig(deterministic_every=0, agent=AgentConfig(cost_estimate="deterministic"))
+
+
+@pytest.mark.parametrize("unit", ["step", "horizon"])
+def test_budget_unit_sets_what_the_multiplier_reads(tmp_path, unit):
+    """A 25-step successful episode of cost 5 in a 100-step horizon: J_c is 0.2 per executed
+    step, 0.05 per horizon step (the 75 steps after success count at zero cost)."""
+    from csac_arm.common.episodes import EpisodeStats
+
+    cfg = TrainConfig(task="open-drawer", steps=10, eval_every=0, checkpoint_every=100,
+                      agent=AgentConfig(hidden=(16, 16), cost_estimate="deterministic", budget_unit=unit))
+    trainer = Trainer(cfg, tmp_path / "run", progress=False)
+    assert trainer.horizon == 100
+
+    class Bar:
+        def set_postfix(self, **kw):
+            pass
+
+    ep = EpisodeStats(cost=5.0, steps=25, success=True, steps_to_success=25)
+    trainer._end_episode(ep, {}, 0.0, Bar(), deterministic=True)
+    assert trainer.agent.deterministic_cost == pytest.approx(0.2 if unit == "step" else 0.05)
+    row = trainer.rows[-1]
+    assert row["ep_cost_per_step"] == pytest.approx(0.2) and row["ep_cost_per_horizon_step"] == pytest.approx(0.05)
+    with pytest.raises(ValueError, match="budget_unit 'horizon' counts whole episodes"):
+        AgentConfig(budget_unit="horizon", cost_estimate="batch")
+    with pytest.raises(ValueError, match="unknown budget_unit"):
+        AgentConfig(budget_unit="episode")

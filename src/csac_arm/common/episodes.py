@@ -57,16 +57,19 @@ class EpisodeStats:
         return asdict(self)
 
 
-def summarise(episodes: list[EpisodeStats]) -> dict:
+def summarise(episodes: list[EpisodeStats], horizon: int | None = None) -> dict:
     """Means over episodes (the paper's Section 5 metrics and ours): success_rate, ret,
     energy, work, cost; cost_per_step over all their steps; steps_to_success over the
-    successful episodes (NaN if none); physics_errors counted."""
+    successful episodes (NaN if none); physics_errors counted. With the env's ``horizon``
+    (max_steps) also cost_per_horizon_step: the mean episode cost over the whole horizon,
+    the steps after success at zero cost (``AgentConfig.budget_unit`` 'horizon')."""
     if not episodes:
         raise ValueError("no episodes to summarise")
     mean = lambda k: float(np.mean([getattr(e, k) for e in episodes]))  # noqa: E731
     ok = [e.steps_to_success for e in episodes if e.success]
+    extra = {} if horizon is None else dict(cost_per_horizon_step=mean("cost") / horizon)
     return dict(success_rate=mean("success"), ret=mean("ret"), energy=mean("energy"), work=mean("work"),
-                cost=mean("cost"),
+                cost=mean("cost"), **extra,
                 cost_per_step=float(sum(e.cost for e in episodes) / max(sum(e.steps for e in episodes), 1)),
                 steps_to_success=float(np.mean(ok)) if ok else float("nan"),
                 physics_errors=int(sum(e.physics_error is not None for e in episodes)))

@@ -58,6 +58,9 @@ class ExperimentConfig:
     """TrainConfig fields that replace ``train``'s in 'scratch' trials (demo options are off there)."""
     agent: dict = field(default_factory=dict)
     """AgentConfig fields shared by every trial (the method is set per trial)."""
+    task_agent: dict = field(default_factory=dict)
+    """AgentConfig fields per task, over ``agent``'s: {task: {field: value}}, e.g. a budget
+    in the units of that task's cost (a valve turn costs a third of a door opening)."""
     cpus_per_trial: float = 1.0
     """Ray Tune resources per trial (CPUs); torch uses this many threads in the trial."""
     gpus_per_trial: float = 0.0
@@ -76,8 +79,13 @@ class ExperimentConfig:
             raise ValueError(f"experiment {self.name!r}: eval_episodes, demo_episodes, cpus_per_trial must be > 0")
         known_t = {f.name for f in fields(TrainConfig)} - {"task", "seed", "agent"}
         known_a = {f.name for f in fields(AgentConfig)} - {"method"}
+        stray = sorted(set(self.task_agent) - set(self.tasks))
+        if stray:
+            raise ValueError(f"experiment {self.name!r}: task_agent names task(s) {stray} that are not in its tasks "
+                             f"{list(self.tasks)}")
         for what, d, known in (("train", self.train, known_t), ("scratch", self.scratch, known_t),
-                               ("agent", self.agent, known_a)):
+                               ("agent", self.agent, known_a),
+                               *((f"task_agent[{t}]", d, known_a) for t, d in self.task_agent.items())):
             unknown = sorted(set(d) - known)
             if unknown:
                 raise ValueError(f"experiment {self.name!r}: unknown {what} field(s) {unknown}; known: {sorted(known)}")
@@ -89,7 +97,8 @@ class ExperimentConfig:
         return [(t, m, i, s) for i in self.inits for t in self.tasks for m in self.methods for s in self.seeds]
 
     def train_config(self, task: str, method: str, init: str, seed: int, demos: str | None) -> TrainConfig:
-        agent = dict(self.agent, method=method) | ({"device": "cuda"} if self.gpus_per_trial > 0 else {})
+        agent = (dict(self.agent, **self.task_agent.get(task, {}), method=method)
+                 | ({"device": "cuda"} if self.gpus_per_trial > 0 else {}))
         kw = dict(self.train)
         if init == "scratch":
             kw.update(demos=None, bc_steps=0, critic_warmup=0)

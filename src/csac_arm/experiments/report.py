@@ -39,8 +39,9 @@ def load_runs(runs: str | Path) -> list[dict]:
             continue
         task, method, init, seed = parsed
         rows = list(csv.DictReader(prog.open()))
-        ev = trial / "eval.json"
-        out.append(dict(task=task, method=method, init=init, seed=seed, rows=rows,
+        ev, conf = trial / "eval.json", trial / "config.json"
+        unit = json.loads(conf.read_text()).get("agent", {}).get("budget_unit", "step") if conf.exists() else "step"
+        out.append(dict(task=task, method=method, init=init, seed=seed, rows=rows, budget_unit=unit,
                         final=json.loads(ev.read_text()) if ev.exists() else None))
     if not out:
         raise ValueError(f"no trials under {runs} (expected RUNS/<task>/<method>-<init>/seed<k>/progress.csv)")
@@ -189,7 +190,7 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
         plt.close(fig)
         written.append(out / f"fig4_energy_box_{init}.png")
 
-    # Fig. 5: training constraint cost (per-step cost of training episodes) with theta dashed
+    # Fig. 5: training constraint cost (of training episodes, in theta's units) with theta dashed
     for init in inits:
         fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
         for ax, task in zip(axes[0], tasks):
@@ -197,7 +198,8 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
             for m, ts in _groups(trials, task, init):
                 if not ts:
                     continue
-                steps, mean = _binned(ts, "ep_cost_per_step")
+                horizon = ts[0].get("budget_unit") == "horizon"
+                steps, mean = _binned(ts, "ep_cost_per_horizon_step" if horizon else "ep_cost_per_step")
                 if len(steps):
                     ax.plot(steps, mean, color=COLOR[m], label=LABEL[m])
                 if not theta_drawn:
@@ -207,7 +209,7 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
                     theta_drawn = True
             ax.set_title(task)
             ax.set_xlabel("env steps")
-            ax.set_ylabel("constraint cost per step")
+            ax.set_ylabel("constraint cost per step (budget_unit)")
         axes[0][0].legend(fontsize=8)
         fig.suptitle(f"Training constraint cost, mean over seeds ({init}-initialised)", y=1.03)
         _save(fig, out / f"fig5_cost_{init}.png")

@@ -20,6 +20,7 @@ from ..common.precision import resolve_precision
 METHODS = ("sac", "sac-penalty", "csac")
 """The three algorithms: SAC, SAC with the energy penalty in the reward, constrained SAC."""
 COST_ESTIMATES = ("batch", "episodes", "critic", "deterministic")
+BUDGET_UNITS = ("step", "horizon")
 OBS_KINDS = ("state", "points-gt", "points", "points-gt-frozen", "points-frozen")
 """Observations of a run: privileged state, or part point clouds (ground-truth or learned
 masks), raw or as the frozen pretrained PointNet's feature."""
@@ -83,6 +84,14 @@ class AgentConfig:
     budget: tuple[tuple[float, float], ...] | None = None
     """Piecewise-constant theta schedule: (start, theta) pairs, per-step cost units; None:
     the paper's (``PAPER_BUDGET``, or ``PAPER_BUDGET_FRACTIONS`` with budget_in_fractions)."""
+    budget_unit: str = "step"
+    """What theta and J_c_hat count, for the episode-based estimates ('episodes',
+    'deterministic'): 'step', an episode's cost per executed step (the paper's units);
+    'horizon', its cost over the env's whole horizon (max_steps), the steps after success
+    counted at zero cost: the absorbing success state that the reward's success term pays
+    for, so that theta bounds the episode's energy. Per executed step, speed raises the cost
+    (on a path of length L done in time T the energy integral of qdot^2 is L^2 / T, its rate
+    L^2 / T^2), so a 'step' budget taxes finishing early while the critics reward it."""
     budget_in_fractions: bool = False
     """The schedule's starts are fractions of the run's length instead of env steps."""
     cost_estimate: str = "batch"
@@ -121,6 +130,11 @@ class AgentConfig:
             raise ValueError(f"unknown method {self.method!r}; known: {METHODS}")
         if self.cost_estimate not in COST_ESTIMATES:
             raise ValueError(f"unknown cost_estimate {self.cost_estimate!r}; known: {COST_ESTIMATES}")
+        if self.budget_unit not in BUDGET_UNITS:
+            raise ValueError(f"unknown budget_unit {self.budget_unit!r}; known: {BUDGET_UNITS}")
+        if self.budget_unit == "horizon" and self.cost_estimate not in ("episodes", "deterministic"):
+            raise ValueError(f"budget_unit 'horizon' counts whole episodes: it needs cost_estimate 'episodes' or "
+                             f"'deterministic', not {self.cost_estimate!r}")
         if self.multiplier not in ("dual", "pid"):
             raise ValueError(f"unknown multiplier {self.multiplier!r}; known: dual, pid")
         if self.encoder not in ("auto", "none", "shared"):
@@ -278,7 +292,7 @@ class TrainConfig:
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
 
 
-SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False}
+SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step"}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua"}

@@ -79,6 +79,14 @@ def run_episode(env, policy: Policy, seed: int | None = None, options: dict | No
             return ep
 
 
+def env_horizon(env) -> int | None:
+    """The env's episode length limit: a task env's ``max_steps``, else its Gymnasium spec's
+    ``max_episode_steps`` (None if it has none)."""
+    steps = getattr(getattr(env.unwrapped, "cfg", None), "max_steps", None)
+    spec = getattr(env, "spec", None)
+    return steps if steps is not None else getattr(spec, "max_episode_steps", None)
+
+
 def evaluate(policy: Policy, env, episodes: int, seed: int = 0, per_episode: bool = False,
              on_step: Callable[[int, object], None] | None = None, progress=None) -> dict:
     """Metrics (``common.episodes.summarise``) of ``policy`` over ``episodes`` episodes with
@@ -91,7 +99,7 @@ def evaluate(policy: Policy, env, episodes: int, seed: int = 0, per_episode: boo
     for k in (progress or (lambda r: r))(range(episodes)):
         hook = None if on_step is None else (lambda o, a, r, nxt, term, info, k=k: on_step(k, nxt))
         eps.append(run_episode(env, policy, seed=seed + k, on_step=hook))
-    out = summarise(eps)
+    out = summarise(eps, horizon=env_horizon(env))
     if per_episode:
         out["episodes"] = [e.as_dict() for e in eps]
     return out

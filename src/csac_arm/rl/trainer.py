@@ -32,7 +32,7 @@ from .checkpoint import agent_dims, git_commit, load_checkpoint, save_checkpoint
 from .config import TrainConfig
 from .demos import check_demos_fit, load_demos, mixed_batch
 from .env_factory import make_env_for
-from .rollout import evaluate_policy, to_env_action
+from .rollout import env_horizon, evaluate_policy, to_env_action
 from .run_log import RunLog
 
 
@@ -45,6 +45,9 @@ class Trainer:
         self.env = self.envs[0]
         self.eval_env = make_env_for(cfg, cfg.eval_split) if cfg.eval_every > 0 else None
         self.adapt = ObsAdapter(self.env.observation_space)
+        self.horizon = env_horizon(self.env)
+        if cfg.agent.budget_unit == "horizon" and not self.horizon:
+            raise ValueError(f"budget_unit 'horizon' needs an env with an episode length limit; {cfg.task} has none")
         act_dim = int(np.prod(self.env.action_space.shape))
         self.act_low, self.act_high = self.env.action_space.low, self.env.action_space.high
         self.agent = Agent(self.adapt.dim, act_dim, cfg.agent, self.adapt.points_shape, total_steps=cfg.steps)
@@ -226,13 +229,16 @@ class Trainer:
 
     def _end_episode(self, ep: EpisodeStats, last: dict, ups: float, bar, deterministic: bool = False) -> None:
         self.episode += 1
-        self.recent_costs = (self.recent_costs + [ep.cost_per_step])[-20:]
+        horizon_cost = ep.cost / self.horizon if self.horizon else float("nan")
+        jc = horizon_cost if self.cfg.agent.budget_unit == "horizon" else ep.cost_per_step  # theta's units
+        self.recent_costs = (self.recent_costs + [jc])[-20:]
         self.agent.episode_cost = float(np.mean(self.recent_costs))
         if deterministic:
-            self.recent_det_costs = (self.recent_det_costs + [ep.cost_per_step])[-5:]
+            self.recent_det_costs = (self.recent_det_costs + [jc])[-5:]
             self.agent.deterministic_cost = float(np.mean(self.recent_det_costs))
         row = dict(kind="train", step=self.step, episode=self.episode, wall_s=self.wall_s, ret=ep.ret, ep_cost=ep.cost,
-                   ep_cost_per_step=ep.cost_per_step, ep_energy=ep.energy, ep_work=ep.work, ep_len=ep.steps,
+                   ep_cost_per_step=ep.cost_per_step, ep_cost_per_horizon_step=horizon_cost, ep_energy=ep.energy,
+                   ep_work=ep.work, ep_len=ep.steps,
                    success=float(ep.success), deterministic=float(deterministic), lam=self.agent.lam,
                    theta=self.agent.budget(self.step),
                    alpha=self.agent.alpha, updates_per_s=ups,
