@@ -276,3 +276,17 @@ def test_camera_perturbations():
     a, _ = plain.reset(seed=2)
     b, _ = eroded_env.reset(seed=2)
     assert eroded_env.observation_space.contains(b) and not np.array_equal(a["points"], b["points"])
+
+
+def test_learned_masks_follow_the_episode_seed_not_the_process_history():
+    """The segmenter's K passes (augmentations and MC-dropout masks) restart from the episode
+    seed: the same episode gives the same cloud whatever drew random numbers before."""
+    env = PartPointCloudWrapper(make_env("open-door", obs_mode="rgbd"), seg_source="learned")
+    first, _ = env.reset(seed=3)
+    step1, *_ = env.step(np.zeros(8, np.float32))
+    torch.rand(1000)  # the global stream moves (another policy sampling, a network initialised)
+    env.reset(seed=11)
+    again, _ = env.reset(seed=3)
+    step2, *_ = env.step(np.zeros(8, np.float32))
+    np.testing.assert_array_equal(first["points"], again["points"])
+    np.testing.assert_array_equal(step1["points"], step2["points"])

@@ -119,10 +119,19 @@ class PartSegmenter(nn.Module):
             y = self.fuse[i](self.dropout(y))
         return y
 
-    def classify(self, y: torch.Tensor, mc_dropout: bool = False) -> torch.Tensor:
+    def classify(self, y: torch.Tensor, mc_dropout: bool = False, generator: torch.Generator | None = None
+                 ) -> torch.Tensor:
         """Decoder features -> logits (B, num_classes, h, w) at the network's input resolution;
-        ``mc_dropout`` draws a dropout mask at the classifier's input even in eval mode."""
-        y = F.dropout2d(y, self.cfg.dropout, training=True) if mc_dropout else self.dropout(y)
+        ``mc_dropout`` draws a dropout mask at the classifier's input even in eval mode, from
+        ``generator`` when given (channel-wise, as dropout2d; else torch's global stream)."""
+        if mc_dropout and generator is not None:
+            p = self.cfg.dropout
+            keep = torch.rand(y.shape[0], y.shape[1], 1, 1, generator=generator) >= p
+            y = y * keep.to(y.device, y.dtype) / (1.0 - p)
+        elif mc_dropout:
+            y = F.dropout2d(y, self.cfg.dropout, training=True)
+        else:
+            y = self.dropout(y)
         return F.interpolate(self.head(y), scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
 
     def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:

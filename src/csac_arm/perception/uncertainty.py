@@ -41,6 +41,11 @@ class UncertainSegmenter:
         self.precision = resolve_precision(precision, str(next(model.parameters()).device))
         self.gen = torch.Generator().manual_seed(seed)
 
+    def reseed(self, seed: int) -> None:
+        """Restart the augmentation and dropout stream (the wrapper: at every seeded reset, so
+        that an episode's masks follow its seed, whatever ran before in the process)."""
+        self.gen.manual_seed(seed)
+
     def augment(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x: (1, C, H, W) -> (n_aug, C, H, W) augmented inputs and their flip flags (n_aug,)."""
         flips = torch.arange(self.n_aug) % 2 == 1
@@ -63,7 +68,8 @@ class UncertainSegmenter:
         index = torch.repeat_interleave(torch.arange(self.n_aug), torch.tensor(reps))
         with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
             trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
-            logits = self.model.classify(trunk[index], mc_dropout=True)  # (K, C, h, w): one dropout mask per pass
+            # (K, C, h, w): one dropout mask per pass, drawn from this object's generator
+            logits = self.model.classify(trunk[index], mc_dropout=True, generator=self.gen)
         logits = logits.float()
         pass_flip = flips[index]
         logits[pass_flip] = logits[pass_flip].flip(-1)  # undo the flip on the output

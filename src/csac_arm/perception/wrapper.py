@@ -76,8 +76,10 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         # The queues start empty each episode; the sampler's stream follows the episode seed.
         self.sampler.reset(self._seed if seed is None else seed)
-        if seed is not None:  # the camera's noise follows the episode seed (an unseeded reset continues it)
-            self._noise = np.random.default_rng([seed, 1])
+        if seed is not None:  # the camera's noise and the segmenter's passes follow the episode seed
+            self._noise = np.random.default_rng([seed, 1])  # (an unseeded reset continues them)
+            if self.segmenter is not None:
+                self.segmenter.reseed(seed)
         self._colour = self.perturb.episode(self._noise)
         return self.observation(obs), info
 
