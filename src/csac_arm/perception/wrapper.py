@@ -9,8 +9,9 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from ..envs.base import DEPTH_FAR, ArmTaskEnv
+from ..envs.base import ArmTaskEnv
 from ..envs.objects import PART_CLASSES
+from ..envs.observe import DEPTH_FAR
 from .lifting import from_world, lift, pixel_rays, to_world
 from .perturb import CameraPerturbation
 from .sampling import PartPointSampler, SamplerConfig
