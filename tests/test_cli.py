@@ -34,3 +34,16 @@ def test_cli_reports_bad_input(capsys):
         main(["oracle", "--task", "open-window"])
     assert main(["oracle", "--task", "open-door", "--episodes", "0"]) == 2
     assert "episodes must be positive" in capsys.readouterr().err
+
+
+def test_threads_option_sets_torch_threads(capsys):
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        assert main(["--threads", "1", "oracle", "--task", "open-door", "--episodes", "0"]) == 2
+        assert torch.get_num_threads() == 1
+        assert main(["--threads", "0", "oracle", "--task", "open-door"]) == 2
+        assert "--threads must be at least 1" in capsys.readouterr().err
+    finally:
+        torch.set_num_threads(before)

@@ -240,6 +240,9 @@ def cmd_export(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="csac-arm", description=__doc__)
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch threads of this process (default: one per core). Two jobs on shared cores "
+                             "should take 1 each: threads that wait for a busy core stall every op")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("oracle", help="roll out the scripted oracle: success, steps, energy; optional video")
@@ -426,6 +429,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.threads is not None:
+        if args.threads < 1:
+            print(f"csac-arm: error: --threads must be at least 1, got {args.threads}", file=sys.stderr)
+            return 2
+        import torch
+
+        torch.set_num_threads(args.threads)
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError) as err:
