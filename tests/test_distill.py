@@ -1,6 +1,9 @@
 """Teacher-student distillation: the teacher sees the state of the camera env's own
 simulation, and the student is a point-cloud policy file the rest of the product reads."""
 
+import json
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -27,11 +30,39 @@ def test_state_observation_of_a_camera_env_is_the_state_envs(version):
         np.testing.assert_allclose(got[k], o[k], atol=1e-6, err_msg=k)
 
 
-def test_distill_writes_a_point_cloud_policy(tmp_path):
+def test_distill_writes_a_point_cloud_policy_and_resumes_where_it_stopped(tmp_path, monkeypatch):
+    import torch
+
+    import csac_arm.rl.distill as distill
+
     cfg = DistillConfig(teacher=str(POLICIES_DIR / "open-door.pt"), obs="points-gt", iterations=2, episodes=2,
-                        val_episodes=1, min_updates=30, epochs=1, noise=0.0, centroids=True)
+                        val_episodes=1, min_updates=30, epochs=1, noise=0.1, centroids=True)
     res = run_distill(cfg, tmp_path)
     rows = res["history"]
+    # the same run stopped during iteration 1's fit, then the same call again
+    fit, calls = distill.regress, []
+
+    def stop_second(*a, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return fit(*a, **kw)
+
+    monkeypatch.setattr(distill, "regress", stop_second)
+    with pytest.raises(KeyboardInterrupt):
+        run_distill(cfg, tmp_path / "cut")
+    monkeypatch.setattr(distill, "regress", fit)
+    again = run_distill(cfg, tmp_path / "cut")["history"]
+    strip = lambda hs: json.dumps([{k: v for k, v in h.items() if k != "wall_s"} for h in hs])  # noqa: E731 (NaN-safe)
+    assert strip(again) == strip(rows)
+    a, b = torch.load(tmp_path / "policy.pt", weights_only=False), torch.load(tmp_path / "cut" / "policy.pt",
+                                                                           weights_only=False)
+    for k, v in a["agent"]["actor"].items():
+        torch.testing.assert_close(b["agent"]["actor"][k], v)
+    with pytest.raises(ValueError, match="already holds a finished distillation run"):
+        run_distill(cfg, tmp_path)
+    with pytest.raises(ValueError, match="other settings.*'noise': \\(0.1, 0.0\\)"):
+        run_distill(replace(cfg, noise=0.0), tmp_path)
     assert [r["iteration"] for r in rows] == [0, 1] and rows[1]["samples"] > rows[0]["samples"] > 0
     assert all(np.isfinite(r["mse"]) for r in rows)
     student_cfg, student = load_agent(tmp_path / "policy.pt")

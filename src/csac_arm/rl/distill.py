@@ -34,7 +34,7 @@ from ..common.seeding import seed_everything
 from ..envs import make_env
 from .agent import Agent
 from .buffer import ObsAdapter
-from .checkpoint import git_commit, load_agent, save_policy
+from .checkpoint import git_commit, load_agent, load_checkpoint, save_checkpoint, save_policy
 from .config import POINT_OBS, VALIDATION_SEED, TrainConfig
 from .dagger import record_iteration
 from .env_factory import make_env_for
@@ -133,10 +133,11 @@ def regress(agent: Agent, data: dict, labels: np.ndarray, updates: int, batch_si
 
 def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> dict:
     """Distil ``cfg.teacher`` into a point-cloud student in ``out``: policy.pt (the best
-    iteration on validation, the shipped policy format), progress.csv and distill.json."""
+    iteration on validation, the shipped policy format), progress.csv and distill.json.
+    checkpoint.pt after every iteration (data, labels, student, optimiser, random streams)
+    lets the same call resume an interrupted run from its last finished iteration."""
     out = Path(out)
-    if (out / "distill.json").exists():
-        raise ValueError(f"{out} already holds a distillation run (distill.json); use another --out")
+    resume = _resume_state(cfg, out)
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher = load_agent(cfg.teacher)
@@ -156,8 +157,18 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)
     opt = torch.optim.Adam(list(agent.actor.parameters()) + list(agent.encoder.parameters()), lr=cfg.lr)
     data = {k: [] for k in ("obs", "points", "mask")}
-    labels, history, best, t0 = [], [], None, time.perf_counter()
-    for it in range(cfg.iterations):
+    labels, history, best, t0, start, commits = [], [], None, time.perf_counter(), 0, [commit]
+    if resume is not None:
+        data = {k: list(v) for k, v in resume["data"].items()}
+        labels, history, best = list(resume["labels"]), resume["history"], tuple(resume["best"])
+        agent.actor.load_state_dict(resume["agent"]["actor"])
+        agent.encoder.load_state_dict(resume["agent"]["encoder"])
+        opt.load_state_dict(resume["opt"])
+        rng.bit_generator.state = resume["rng"]
+        torch.set_rng_state(resume["torch_rng"])
+        start, commits = len(history), resume["commits"] + ([commit] if commit not in resume["commits"] else [])
+        t0 -= history[-1]["wall_s"]
+    for it in range(start, cfg.iterations):
         policy = _Labelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), 0.5**it, cfg.noise, rng)
 
         def record(o, a, r, nxt, term, info):
@@ -179,7 +190,31 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
                                                            teacher=str(cfg.teacher), teacher_provenance=teacher_prov,
                                                            iteration=it, validation=val,
                                                            note=f"distilled, iteration {it} of {cfg.iterations}"))
-        atomic_write_json(out / "distill.json", dict(config=asdict(cfg), git_commit=commit, teacher=teacher_prov,
+        save_checkpoint(out / "checkpoint.pt", dict(
+            config=asdict(cfg), data=arrays, labels=y, history=history, best=list(best), commits=commits,
+            agent=dict(actor=agent.actor.state_dict(), encoder=agent.encoder.state_dict()), opt=opt.state_dict(),
+            rng=rng.bit_generator.state, torch_rng=torch.get_rng_state()))
+        atomic_write_json(out / "distill.json", dict(config=asdict(cfg), git_commit=commits[0],
+                                                     resumed_commits=commits[1:], teacher=teacher_prov,
                                                      best_iteration=best[1], history=history))
         atomic_write_csv(out / "progress.csv", history)
     return dict(out=str(out), best_iteration=best[1], history=history)
+
+
+def _resume_state(cfg: DistillConfig, out: Path) -> dict | None:
+    """The checkpoint to resume in ``out`` (None for a new run); a finished run, one made
+    with another config, or one without a checkpoint is an error that says so."""
+    if not (out / "distill.json").exists():
+        return None
+    ckpt = out / "checkpoint.pt"
+    if not ckpt.is_file():
+        raise ValueError(f"{out} already holds a distillation run without a checkpoint to resume; use another --out")
+    state = load_checkpoint(ckpt)
+    if state.get("config") != asdict(cfg):
+        diff = {k: (state["config"].get(k), v) for k, v in asdict(cfg).items() if state["config"].get(k) != v}
+        raise ValueError(f"{out} holds a distillation run with other settings (saved, asked): {diff}; "
+                         f"use another --out")
+    if len(state["history"]) >= cfg.iterations:
+        raise ValueError(f"{out} already holds a finished distillation run ({cfg.iterations} iterations); "
+                         f"use another --out")
+    return state
