@@ -53,7 +53,6 @@ class ObservationMixin:
             obs["seg"] = spaces.Box(0, len(PART_CLASSES) - 1, shape=(h, w), dtype=np.int16)
         return spaces.Dict(obs)
 
-
     def _observe(self) -> dict[str, np.ndarray]:
         obs = self._proprio(self.obs_version)
         if self.obs_mode == "state":

@@ -194,7 +194,7 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
     for init in inits:
         fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
         for ax, task in zip(axes[0], tasks):
-            theta_drawn = False
+            theta_drawn, horizon = False, False
             for m, ts in _groups(trials, task, init):
                 if not ts:
                     continue
@@ -209,7 +209,7 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
                     theta_drawn = True
             ax.set_title(task)
             ax.set_xlabel("env steps")
-            ax.set_ylabel("constraint cost per step (budget_unit)")
+            ax.set_ylabel("constraint cost per horizon step" if horizon else "constraint cost per step")
         axes[0][0].legend(fontsize=8)
         fig.suptitle(f"Training constraint cost, mean over seeds ({init}-initialised)", y=1.03)
         _save(fig, out / f"fig5_cost_{init}.png")

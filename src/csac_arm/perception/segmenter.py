@@ -119,19 +119,16 @@ class PartSegmenter(nn.Module):
             y = self.fuse[i](self.dropout(y))
         return y
 
-    def classify(self, y: torch.Tensor, mc_dropout: bool = False, generator: torch.Generator | None = None
-                 ) -> torch.Tensor:
+    def classify(self, y: torch.Tensor, mc_generator: torch.Generator | None = None) -> torch.Tensor:
         """Decoder features -> logits (B, num_classes, h, w) at the network's input resolution;
-        ``mc_dropout`` draws a dropout mask at the classifier's input even in eval mode, from
-        ``generator`` when given (channel-wise, as dropout2d; else torch's global stream)."""
-        if mc_dropout and generator is not None:
-            p = self.cfg.dropout
-            keep = torch.rand(y.shape[0], y.shape[1], 1, 1, generator=generator) >= p
-            y = y * keep.to(y.device, y.dtype) / (1.0 - p)
-        elif mc_dropout:
-            y = F.dropout2d(y, self.cfg.dropout, training=True)
-        else:
+        with ``mc_generator`` a Monte Carlo dropout mask (channel-wise, as dropout2d) is drawn
+        from it at the classifier's input, even in eval mode."""
+        if mc_generator is None:
             y = self.dropout(y)
+        else:
+            p = self.cfg.dropout
+            keep = torch.rand(y.shape[0], y.shape[1], 1, 1, generator=mc_generator) >= p
+            y = y * keep.to(y.device, y.dtype) / (1.0 - p)
         return F.interpolate(self.head(y), scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
 
     def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:

@@ -69,7 +69,7 @@ class UncertainSegmenter:
         with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
             trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
             # (K, C, h, w): one dropout mask per pass, drawn from this object's generator
-            logits = self.model.classify(trunk[index], mc_dropout=True, generator=self.gen)
+            logits = self.model.classify(trunk[index], mc_generator=self.gen)
         logits = logits.float()
         pass_flip = flips[index]
         logits[pass_flip] = logits[pass_flip].flip(-1)  # undo the flip on the output

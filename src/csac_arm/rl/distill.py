@@ -160,7 +160,7 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     labels, history, best, t0, start, commits = [], [], None, time.perf_counter(), 0, [commit]
     if resume is not None:
         data = {k: list(v) for k, v in resume["data"].items()}
-        labels, history, best = list(resume["labels"]), resume["history"], tuple(resume["best"])
+        labels, history, best = list(resume["labels"]), resume["history"], resume["best"]
         agent.actor.load_state_dict(resume["agent"]["actor"])
         agent.encoder.load_state_dict(resume["agent"]["encoder"])
         opt.load_state_dict(resume["opt"])
@@ -191,7 +191,7 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
                                                            iteration=it, validation=val,
                                                            note=f"distilled, iteration {it} of {cfg.iterations}"))
         save_checkpoint(out / "checkpoint.pt", dict(
-            config=asdict(cfg), data=arrays, labels=y, history=history, best=list(best), commits=commits,
+            config=asdict(cfg), data=arrays, labels=y, history=history, best=best, commits=commits,
             agent=dict(actor=agent.actor.state_dict(), encoder=agent.encoder.state_dict()), opt=opt.state_dict(),
             rng=rng.bit_generator.state, torch_rng=torch.get_rng_state()))
         atomic_write_json(out / "distill.json", dict(config=asdict(cfg), git_commit=commits[0],
