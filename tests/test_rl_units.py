@@ -204,6 +204,8 @@ def test_agent_config_rejects_nonsense():
         AgentConfig(method="ppo")
     with pytest.raises(ValueError, match="cost_estimate"):
         AgentConfig(cost_estimate="oracle")
+    with pytest.raises(ValueError, match="cost_action"):
+        AgentConfig(cost_action="noisy")
     with pytest.raises(ValueError, match="cuda"):
         if torch.cuda.is_available():
             raise ValueError("cuda present: skip")
@@ -224,3 +226,24 @@ def test_lambda_max_bounds_the_multiplier():
     assert Agent(6, 2, AgentConfig(lambda_lr=1.0)).multiplier.update(5.0, 0.0) == pytest.approx(6.0)  # None: unbounded
     with pytest.raises(ValueError, match="lambda_max"):
         AgentConfig(lambda_max=0.5, lambda_init=1.0)
+
+
+def test_cost_action_mean_keeps_the_multiplier_off_the_policy_spread():
+    """cost_action 'mean' (issue 10): the cost side of Eq. 25 reads the mean action, so lambda
+    cannot shrink the policy's spread (the log-std head takes the same step at lambda 0 and
+    1000; under 'sampled' it does not), and the cost critic's target reads mu(s'), so it does
+    not depend on the noise drawn (under 'sampled' it does)."""
+    batch = _random_batch(6, 2, 300, 64)
+    for how in ("sampled", "mean"):
+        steps, cost_losses = [], []
+        for lam, noise_seed in ((0.0, 1), (1000.0, 1), (1000.0, 2)):
+            torch.manual_seed(0)
+            agent = Agent(6, 2, AgentConfig(method="csac", precision="fp32", compile=False, hidden=(32, 32),
+                                            cost_action=how, lambda_init=lam))
+            before = [p.detach().clone() for p in agent.actor.log_std.parameters()]
+            torch.manual_seed(noise_seed)
+            cost_losses.append(agent.update(batch, 0)["loss_cost_critic"])
+            steps.append(torch.cat([(p.detach() - b).flatten()
+                                    for p, b in zip(agent.actor.log_std.parameters(), before)]))
+        assert torch.allclose(steps[0], steps[1], atol=1e-8) == (how == "mean"), how
+        assert (cost_losses[1] == pytest.approx(cost_losses[2], rel=1e-6)) == (how == "mean"), (how, cost_losses)

@@ -121,14 +121,18 @@ class Agent:
         feat = self._features(b.obs, b.points, b.mask, self._encoder_fwd)
 
         # --- critics (reward twins, Eq. 21/23) and cost critics (Eq. 22/24), one ensemble
+        mean_cost = cfg.method == "csac" and cfg.cost_action == "mean"
         with torch.no_grad():
             next_feat = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_target_fwd)
-            next_act, next_logp = self._actor_fwd(self._features(b.next_obs, b.next_points, b.next_mask,
-                                                                 self._encoder_fwd))
+            next_feat_pi = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_fwd)
+            next_act, next_logp = self._actor_fwd(next_feat_pi)
             next_q = self._target_fwd(next_feat, next_act)
             y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
-            y_c = losses.cost_target(b.cost, b.done, next_q[self.n_reward:], cfg.gamma) \
-                if cfg.method == "csac" else None
+            y_c = None
+            if cfg.method == "csac":  # cost_action 'mean': Q_c follows the deterministic policy mu
+                next_qc = (self._target_fwd(next_feat, self._actor_fwd(next_feat_pi, deterministic=True)[0])
+                           if mean_cost else next_q)[self.n_reward:]
+                y_c = losses.cost_target(b.cost, b.done, next_qc, cfg.gamma)
         q = self._critic_fwd(feat, b.act)
         loss_q = losses.critic_loss(q[: self.n_reward], y_r)
         loss_qc = losses.critic_loss(q[self.n_reward:], y_c) if y_c is not None else torch.zeros((), device=q.device)
@@ -143,10 +147,12 @@ class Agent:
         act, logp = self._actor_fwd(feat_d)
         self.critic.requires_grad_(False)  # the actor's backward needs dQ/da, not the critics' weight grads
         q_pi = self._critic_fwd(feat_d, act)
+        qc_pi = (self._critic_fwd(feat_d, self._actor_fwd(feat_d, deterministic=True)[0])
+                 if mean_cost else q_pi)[self.n_reward:]
         self.critic.requires_grad_(True)
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
-                                    q_pi[self.n_reward:] if cfg.method == "csac" else None, lam)
+                                    qc_pi if cfg.method == "csac" else None, lam)
         if cfg.bc_weight > 0 and n_demo > 0:
             demo_act, _ = self.actor(feat_d[:n_demo], deterministic=True)
             q_scale = q_pi[: self.n_reward].min(dim=0).values.abs().mean().detach().clamp_min(1e-6)
@@ -161,7 +167,7 @@ class Agent:
         theta = self.budget(step)
         jc = float("nan")
         if cfg.method == "csac":
-            jc = self._cost_estimate(b, q_pi)
+            jc = self._cost_estimate(b, qc_pi)
             if np.isfinite(jc):
                 self.multiplier.update(jc, theta)
 
@@ -172,7 +178,7 @@ class Agent:
                     loss_alpha=loss_alpha.item(), alpha=self.alpha, lam=self.lam, theta=theta, cost_estimate=jc,
                     q_reward=q[: self.n_reward].mean().item(), entropy=-logp.mean().item())
 
-    def _cost_estimate(self, b: Batch, q_pi: torch.Tensor) -> float:
+    def _cost_estimate(self, b: Batch, qc_pi: torch.Tensor) -> float:
         how = self.cfg.cost_estimate
         if how == "batch":
             return b.cost.mean().item()
@@ -180,7 +186,7 @@ class Agent:
             return self.episode_cost
         if how == "deterministic":
             return self.deterministic_cost
-        return (1.0 - self.cfg.gamma) * q_pi[self.n_reward:].max(dim=0).values.mean().item()
+        return (1.0 - self.cfg.gamma) * qc_pi.max(dim=0).values.mean().item()
 
     def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, what: str, parts: dict) -> None:
         if not torch.isfinite(loss):

@@ -20,6 +20,8 @@ from ..common.precision import resolve_precision
 METHODS = ("sac", "sac-penalty", "csac")
 """The three algorithms: SAC, SAC with the energy penalty in the reward, constrained SAC."""
 COST_ESTIMATES = ("batch", "episodes", "critic", "deterministic")
+COST_ACTIONS = ("sampled", "mean")
+"""Which action the cost critic values and the actor's cost term reads (AgentConfig.cost_action)."""
 BUDGET_UNITS = ("step", "horizon")
 OBS_KINDS = ("state", "points-gt", "points", "points-gt-frozen", "points-frozen")
 """Observations of a run: privileged state, or part point clouds (ground-truth or learned
@@ -104,6 +106,16 @@ class AgentConfig:
                     policy's mean action (``TrainConfig.deterministic_every``): the cost of
                     the policy that is evaluated and deployed, without the exploration
                     noise's energy (which otherwise keeps lambda rising)."""
+    cost_action: str = "sampled"
+    """The action the cost side of Eq. 25 reads: 'sampled', a ~ pi(s) in the actor loss and
+    a' ~ pi(s') in the cost critic's target (Eqs. 22, 25 as written); 'mean', the policy's mean
+    action mu(s) in both, so that Q_c values the deterministic policy that is deployed and
+    measured (cost_estimate 'deterministic'). Why: the energy grows with the action's square,
+    so under 'sampled' lambda Q_c also taxes the exploration noise; at a large lambda the
+    actor shrinks its spread, the temperature climbs to restore the target entropy, and the
+    entropy bonus swamps the reward (results/cpu-scratch-horizon: lambda 300, alpha 0.3 -> 7,
+    validation success 100 -> 5-45 %). With 'mean' the spread sees only the reward and the
+    entropy. The reward side stays Eq. 21/25's soft, sampled one."""
     encoder: str = "auto"
     """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
     reads its features detached); 'none' for flat observations (state, or the frozen
@@ -130,6 +142,8 @@ class AgentConfig:
             raise ValueError(f"unknown method {self.method!r}; known: {METHODS}")
         if self.cost_estimate not in COST_ESTIMATES:
             raise ValueError(f"unknown cost_estimate {self.cost_estimate!r}; known: {COST_ESTIMATES}")
+        if self.cost_action not in COST_ACTIONS:
+            raise ValueError(f"unknown cost_action {self.cost_action!r}; known: {COST_ACTIONS}")
         if self.budget_unit not in BUDGET_UNITS:
             raise ValueError(f"unknown budget_unit {self.budget_unit!r}; known: {BUDGET_UNITS}")
         if self.budget_unit == "horizon" and self.cost_estimate not in ("episodes", "deterministic"):
@@ -292,7 +306,8 @@ class TrainConfig:
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
 
 
-SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step"}
+SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",
+                        "cost_action": "sampled"}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua"}
