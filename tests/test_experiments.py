@@ -280,3 +280,19 @@ def test_task_agent_overrides_the_shared_agent_fields_for_its_task_only():
         ExperimentConfig(name="t", tasks=("open-door",), task_agent={"open-drawer": {}})
     with pytest.raises(ValueError, match=r"unknown task_agent\[open-door\] field\(s\) \['budgte'\]"):
         ExperimentConfig(name="t", tasks=("open-door",), task_agent={"open-door": {"budgte": []}})
+
+
+def test_report_reads_the_budget_unit_of_each_run(tmp_path):
+    """fig5 plots the cost in theta's units: load_runs takes budget_unit from the config.json
+    that the trainer writes (the resolved config under 'config'), 'step' for older runs."""
+    from csac_arm.experiments.report import load_runs
+    from csac_arm.rl.checkpoint import write_run_config
+    from csac_arm.rl.config import AgentConfig, TrainConfig
+
+    for seed, unit in ((0, "horizon"), (1, "step")):
+        trial = tmp_path / "turn-valve" / "csac-scratch" / f"seed{seed}"
+        trial.mkdir(parents=True)
+        (trial / "progress.csv").write_text("episode,kind,step\n1,train,10\n")
+        write_run_config(trial, TrainConfig(task="turn-valve", agent=AgentConfig(
+            method="csac", budget_unit=unit, cost_estimate="deterministic")))
+    assert [r["budget_unit"] for r in load_runs(tmp_path)] == ["horizon", "step"]

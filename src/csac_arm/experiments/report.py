@@ -40,7 +40,8 @@ def load_runs(runs: str | Path) -> list[dict]:
         task, method, init, seed = parsed
         rows = list(csv.DictReader(prog.open()))
         ev, conf = trial / "eval.json", trial / "config.json"
-        unit = json.loads(conf.read_text()).get("agent", {}).get("budget_unit", "step") if conf.exists() else "step"
+        saved = json.loads(conf.read_text())["config"] if conf.exists() else {}  # rl.checkpoint.write_run_config
+        unit = saved.get("agent", {}).get("budget_unit", "step")
         out.append(dict(task=task, method=method, init=init, seed=seed, rows=rows, budget_unit=unit,
                         final=json.loads(ev.read_text()) if ev.exists() else None))
     if not out:
@@ -207,11 +208,17 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
                     ax.step([int(r["step"]) for r in rows], [_f(r["theta"]) for r in rows], "r--", where="post",
                             label="theta")
                     theta_drawn = True
+            lam_steps, lam = _binned(dict(_groups(trials, task, init))["csac"], "lam")
+            if len(lam_steps):  # the multiplier beside the cost it answers (issue 10: does it settle?)
+                ax2 = ax.twinx()
+                ax2.plot(lam_steps, lam, ":", color=COLOR["csac"], label="lambda (CSAC)")
+                ax2.set_ylabel("lambda", color=COLOR["csac"])
+                ax2.legend(fontsize=8, loc="center right")
             ax.set_title(task)
             ax.set_xlabel("env steps")
             ax.set_ylabel("constraint cost per horizon step" if horizon else "constraint cost per step")
         axes[0][0].legend(fontsize=8)
-        fig.suptitle(f"Training constraint cost, mean over seeds ({init}-initialised)", y=1.03)
+        fig.suptitle(f"Training constraint cost and lambda, mean over seeds ({init}-initialised)", y=1.03)
         _save(fig, out / f"fig5_cost_{init}.png")
         plt.close(fig)
         written.append(out / f"fig5_cost_{init}.png")
@@ -244,7 +251,8 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
 
 def _binned(ts: list[dict], key: str, bins: int = 12) -> tuple[np.ndarray, np.ndarray]:
     """Mean over seeds of a training-row metric, averaged within step bins."""
-    rows = [(int(r["step"]), _f(r[key])) for t in ts for r in t["rows"] if r["kind"] == "train"]
+    rows = [(int(r["step"]), _f(r.get(key))) for t in ts for r in t["rows"] if r["kind"] == "train"]
+    rows = [r for r in rows if math.isfinite(r[1])]  # a column the run lacks, or rows without it
     if not rows:
         return np.array([]), np.array([])
     s = np.array([r[0] for r in rows])
