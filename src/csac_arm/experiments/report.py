@@ -193,7 +193,8 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
 
     # Fig. 5: training constraint cost (of training episodes, in theta's units) with theta dashed
     for init in inits:
-        fig, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
+        fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 3.4), squeeze=False)
+        fig.subplots_adjust(wspace=0.6)  # room for each panel's lambda axis
         for ax, task in zip(axes[0], tasks):
             theta_drawn, horizon = False, False
             for m, ts in _groups(trials, task, init):
