@@ -101,7 +101,8 @@ class AgentConfig:
     'batch'       mean per-step cost c of the minibatch (the paper's Algorithm 1);
     'episodes'    mean per-step cost of the recent training episodes (OmniSafe style);
     'critic'        (1 - gamma) * mean Q_c(s, a ~ pi(s)): the discounted cost-to-go of the
-                    sampled (training) policy in per-step units;
+                    sampled (training) policy in per-step units (of the mean action's
+                    policy with cost_action 'mean');
     'deterministic' mean per-step cost of the recent training episodes that acted with the
                     policy's mean action (``TrainConfig.deterministic_every``): the cost of
                     the policy that is evaluated and deployed, without the exploration
