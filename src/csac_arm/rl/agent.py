@@ -67,6 +67,7 @@ class Agent:
         fwd = torch.compile if cfg.compile else (lambda f: f)
         self._critic_fwd, self._target_fwd = fwd(self.critic.forward), fwd(self.critic_target.forward)
         self._actor_fwd = fwd(self.actor.forward)
+        self._actor_mean_fwd = fwd(self.actor.sample_with_mean)
         self._encoder_fwd = fwd(self.encoder.forward) if self.encoder else None
         self._encoder_target_fwd = fwd(self.encoder_target.forward) if self.encoder else None
         self._online = [p for p in self.critic.parameters()] + ([p for p in self.encoder.parameters()]
@@ -125,13 +126,15 @@ class Agent:
         with torch.no_grad():
             next_feat = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_target_fwd)
             next_feat_pi = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_fwd)
-            next_act, next_logp = self._actor_fwd(next_feat_pi)
+            if mean_cost:
+                next_act, next_logp, next_mean = self._actor_mean_fwd(next_feat_pi)
+            else:
+                next_act, next_logp = self._actor_fwd(next_feat_pi)
             next_q = self._target_fwd(next_feat, next_act)
             y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
             y_c = None
             if cfg.method == "csac":  # cost_action 'mean': Q_c follows the deterministic policy mu
-                next_qc = (self._target_fwd(next_feat, self._actor_fwd(next_feat_pi, deterministic=True)[0])
-                           if mean_cost else next_q)[self.n_reward:]
+                next_qc = (self._target_fwd(next_feat, next_mean) if mean_cost else next_q)[self.n_reward:]
                 y_c = losses.cost_target(b.cost, b.done, next_qc, cfg.gamma)
         q = self._critic_fwd(feat, b.act)
         loss_q = losses.critic_loss(q[: self.n_reward], y_r)
@@ -144,11 +147,10 @@ class Agent:
 
         # --- actor (Eq. 25): alpha log pi - Q_r + lambda Q_c; features detached from the encoder
         feat_d = feat.detach()
-        act, logp = self._actor_fwd(feat_d)
+        act, logp, mean_act = self._actor_mean_fwd(feat_d) if mean_cost else (*self._actor_fwd(feat_d), None)
         self.critic.requires_grad_(False)  # the actor's backward needs dQ/da, not the critics' weight grads
         q_pi = self._critic_fwd(feat_d, act)
-        qc_pi = (self._critic_fwd(feat_d, self._actor_fwd(feat_d, deterministic=True)[0])
-                 if mean_cost else q_pi)[self.n_reward:]
+        qc_pi = (self._critic_fwd(feat_d, mean_act) if mean_cost else q_pi)[self.n_reward:]
         self.critic.requires_grad_(True)
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,

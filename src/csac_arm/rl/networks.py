@@ -96,6 +96,15 @@ class Actor(nn.Module):
         self.log_std = nn.Linear(hidden[-1], act_dim)
 
     def forward(self, obs: torch.Tensor, deterministic: bool = False) -> tuple[torch.Tensor, torch.Tensor]:
+        a, logp, _ = self._act(obs, deterministic)
+        return a, logp
+
+    def sample_with_mean(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """A sampled action, its log pi, and the mean action, from one pass of the body
+        (AgentConfig.cost_action 'mean' reads both)."""
+        return self._act(obs, False)
+
+    def _act(self, obs: torch.Tensor, deterministic: bool) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         h = self.body(obs)
         mean = fp32_head(self.mean, h)
         log_std = fp32_head(self.log_std, h).clamp(LOG_STD_MIN, LOG_STD_MAX)
@@ -103,7 +112,7 @@ class Actor(nn.Module):
         # log N(u; mean, std) minus the tanh Jacobian, log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u))
         logp = (-0.5 * ((u - mean) / log_std.exp()) ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
         logp = logp - (2 * (math.log(2.0) - u - F.softplus(-2 * u))).sum(-1)
-        return torch.tanh(u), logp
+        return torch.tanh(u), logp, torch.tanh(mean)
 
     def log_prob(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         """log pi(act | obs) (B,) of given actions in [-1, 1] (behaviour cloning by likelihood:
