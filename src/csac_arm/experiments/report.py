@@ -196,20 +196,19 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
         fig, axes = plt.subplots(1, len(tasks), figsize=(5.2 * len(tasks), 3.4), squeeze=False)
         fig.subplots_adjust(wspace=0.6)  # room for each panel's lambda axis
         for ax, task in zip(axes[0], tasks):
-            theta_drawn, horizon = False, False
-            for m, ts in _groups(trials, task, init):
-                if not ts:
-                    continue
-                horizon = ts[0].get("budget_unit") == "horizon"
+            groups = dict(_groups(trials, task, init))
+            # One unit per panel, theta's (the CSAC runs' budget_unit): every method's rows carry both
+            budgeted = groups["csac"] or [t for ts in groups.values() for t in ts]
+            horizon = bool(budgeted) and budgeted[0].get("budget_unit") == "horizon"
+            for m, ts in groups.items():
                 steps, mean = _binned(ts, "ep_cost_per_horizon_step" if horizon else "ep_cost_per_step")
                 if len(steps):
                     ax.plot(steps, mean, color=COLOR[m], label=LABEL[m])
-                if not theta_drawn:
-                    rows = [r for r in ts[0]["rows"] if r["kind"] == "train"]
-                    ax.step([int(r["step"]) for r in rows], [_f(r["theta"]) for r in rows], "r--", where="post",
-                            label="theta")
-                    theta_drawn = True
-            lam_steps, lam = _binned(dict(_groups(trials, task, init))["csac"], "lam")
+            if budgeted:  # theta of the constrained runs (the other methods' configs carry one that does not act)
+                rows = [r for r in budgeted[0]["rows"] if r["kind"] == "train"]
+                ax.step([int(r["step"]) for r in rows], [_f(r["theta"]) for r in rows], "r--", where="post",
+                        label="theta")
+            lam_steps, lam = _binned(groups["csac"], "lam")
             if len(lam_steps):  # the multiplier beside the cost it answers (issue 10: does it settle?)
                 ax2 = ax.twinx()
                 ax2.plot(lam_steps, lam, ":", color=COLOR["csac"], label="lambda (CSAC)")
