@@ -275,3 +275,26 @@ def test_suite_conventions_set_in_the_description_not_the_mjcf(tmp_path):
         load_custom_object(tmp_path / "deg.json", angle="radian", placement={"yaw": 90})
     with pytest.raises(ValueError, match="angle"):
         load_custom_object(tmp_path / "deg.json", angle="rad")
+
+
+def test_one_body_of_another_suites_scene_loads_alone(tmp_path):
+    # A scene as other suites ship it: the robot's include (absent here), a mocap target,
+    # a sensor and a keyframe around the object, whose joint has no name.
+    scene = (MJCF.replace('<compiler angle="radian"/>', '<include file="their_robot.xml"/>\n  <compiler angle="radian"/>')
+             .replace('<joint name="flap_hinge" ', '<joint ')
+             .replace("</worldbody>", '  <body mocap="true" name="target"><geom type="sphere" size="0.02" '
+                      'contype="0" conaffinity="0"/></body>\n  </worldbody>\n  <sensor><framepos name="p" '
+                      'objtype="body" objname="target"/></sensor>\n  <keyframe><key qpos="0 0 0 0 0"/></keyframe>'))
+    (tmp_path / "scene.xml").write_text(scene)
+    with pytest.raises(ValueError, match='(?s)their_robot.xml.*"body": NAME'):
+        load_custom_object(write_object(tmp_path, mjcf="scene.xml", joint="panel_joint0"))
+    with pytest.raises(ValueError, match="body 'cabinet' not found.*'base'"):
+        load_custom_object(write_object(tmp_path, mjcf="scene.xml", body="cabinet", joint="panel_joint0"))
+    with pytest.raises(ValueError, match="joint 'flap_hinge' not found.*panel_joint0"):
+        load_custom_object(write_object(tmp_path, mjcf="scene.xml", body="base"))
+    obj = load_custom_object(write_object(tmp_path, mjcf="scene.xml", body="base", joint="panel_joint0"))
+    env = OpenDoorEnv(objects=[obj], split="test")
+    env.reset(seed=0)
+    assert env.scene.model.nmocap == 0 and env.scene.model.nsensor == 0  # the mocap target and its sensor are gone
+    results = [run_episode(env, ScriptedOracle(), seed=s) for s in range(3)]
+    assert sum(r.success for r in results) >= 2, results

@@ -16,12 +16,14 @@ The object description is a JSON file (or the same fields as keyword arguments):
       "self_collision": true,            # optional: the object's parts collide with each other
       "angle": "radian",                 # optional: the MJCF's angle unit, where its file does
                                          #   not say (MuJoCo's default is degree)
-      "placement": {"pos": [0, 0, 0.3], "euler": [0, 0, 90]}  # optional: m and degrees (xyz),
-    }                                    #   applied to the root on top of its own pose
+      "placement": {"pos": [0, 0, 0.3], "euler": [0, 0, 90]}, # optional: m and degrees (xyz),
+                                         #   applied to the root on top of its own pose
+      "body": "cabinet"                  # optional: take this body's subtree out of a larger
+    }                                    #   scene file (mjcf_body.py says what is kept)
 
 Keys of ``parts`` are body names (every geom of the body gets the class) or geom names
 (overriding the body's class). Classes: handle, door, cabinet, fixlink, switchlink, other.
-The MJCF worldbody must hold exactly one body (the root, placed on the table in front
+The MJCF worldbody must hold exactly one body (or ``body`` names the one to take) (the root, placed on the table in front
 of the robot with the task's pose randomisation), with the object's front towards -x.
 The root's own ``pos`` and orientation are kept as an offset from that placement.
 Without ``grasp_site`` the reach target is the centre of the geoms of the target part
@@ -55,6 +57,7 @@ import numpy as np
 
 from ..robot import SELF_COLLISION_BIT, WORLD_CONAFFINITY, WORLD_CONTYPE
 from .base import PART_ID, ArticulatedObject
+from .mjcf_body import body_spec
 
 SELF_OVERLAP = 2e-3  # m: parts of an object penetrating deeper than this at the initial position are an error
 
@@ -79,28 +82,38 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     if missing:
         raise ValueError(f"custom object: missing field(s) {missing}; required: {list(required)}")
     unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name", "target_part",
-                           "self_collision", "angle", "placement"}
+                           "self_collision", "angle", "placement", "body"}
     if unknown:
         raise ValueError(f"custom object: unknown field(s) {sorted(unknown)}")
     mjcf = Path(desc["mjcf"])
     mjcf = mjcf if mjcf.is_absolute() else base / mjcf
     if not mjcf.is_file():
         raise FileNotFoundError(f"custom object: MJCF file {mjcf} does not exist")
-    try:
-        spec = mujoco.MjSpec.from_file(str(mjcf))
-    except Exception as err:  # MuJoCo raises ValueError with the parser's message
-        raise ValueError(f"custom object: cannot parse {mjcf}: {err}") from err
+    if "body" in desc:  # one body of another suite's scene file, without the rest of it
+        spec = body_spec(mjcf, desc["body"])
+    else:
+        try:
+            spec = mujoco.MjSpec.from_file(str(mjcf))
+        except Exception as err:  # MuJoCo raises ValueError with the parser's message
+            hint = ("; for one body of another suite's scene, \"body\": NAME loads its subtree without the "
+                    "includes" if "include" in str(err) else "")
+            raise ValueError(f"custom object: cannot parse {mjcf}: {err}{hint}") from err
     if "angle" in desc:  # suites that set the unit in their own top-level file (robosuite: radian)
         if desc["angle"] not in ("radian", "degree"):
             raise ValueError(f"custom object: angle must be 'radian' or 'degree', got {desc['angle']!r}")
         spec.compiler.degree = desc["angle"] == "degree"
     roots = list(spec.worldbody.bodies)
     if len(roots) != 1:
-        raise ValueError(f"custom object: {mjcf} worldbody must hold exactly one body, found {len(roots)}")
+        raise ValueError(f"custom object: {mjcf} worldbody must hold exactly one body, found {len(roots)}; "
+                         f"\"body\": NAME takes one body's subtree out of a larger scene")
 
+    for body in spec.bodies:  # unnamed joints (as unnamed geoms below): <body>_joint<k>
+        for k, jnt in enumerate(j for j in body.joints if not j.name):
+            jnt.name = f"{body.name or 'body'}_joint{k}"
     joint = spec.joint(desc["joint"]) if desc["joint"] else None
     if joint is None:
-        raise ValueError(f"custom object: joint {desc['joint']!r} not found in {mjcf}")
+        raise ValueError(f"custom object: joint {desc['joint']!r} not found in {mjcf}; its joints: "
+                         f"{[j.name for j in spec.joints]}")
     if joint.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
         raise ValueError(f"custom object: joint {desc['joint']!r} must be a hinge or slide joint")
 
@@ -132,10 +145,10 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     stray = sorted(set(desc["parts"]) - names)
     if stray:
         raise ValueError(f"custom object: part map names {stray} are neither bodies nor geoms of {mjcf}")
-    roots[0].name = "root"  # the scene places the object by this name
     grasp = desc.get("grasp_site")
-    if isinstance(grasp, dict):
+    if isinstance(grasp, dict):  # before the root's renaming: the frame may name the root body
         grasp = _add_grasp_site(spec, grasp)
+    roots[0].name = "root"  # the scene places the object by this name
     if grasp is not None and spec.site(grasp) is None:
         raise ValueError(f"custom object: grasp_site {grasp!r} not found in {mjcf}")
     init = tuple(float(x) for x in desc.get("init_range", (0.0, 0.0)))
