@@ -47,3 +47,21 @@ def test_threads_option_sets_torch_threads(capsys):
         assert "--threads must be at least 1" in capsys.readouterr().err
     finally:
         torch.set_num_threads(before)
+
+
+def test_evaluate_names_its_default_output_by_every_condition():
+    from csac_arm.cli import default_eval_path
+    from csac_arm.perception.perturb import CameraPerturbation
+    from csac_arm.rl.export import POLICIES_DIR
+
+    plain = CameraPerturbation()
+    run = default_eval_path("runs/x/seed0", "test", (), plain, False)
+    assert run == "runs/x/seed0-eval-test.json"  # beside a run folder, as before
+    paths = {run,
+             default_eval_path("runs/x/seed0", "test", ("a/cabinet.json",), plain, False),
+             default_eval_path("runs/x/seed0", "test", (), CameraPerturbation(depth_noise=0.01), False),
+             default_eval_path("runs/x/seed0", "test", (), CameraPerturbation(mask_erosion=2), False),
+             default_eval_path("runs/x/seed0", "test", (), plain, True)}
+    assert len(paths) == 5, "one condition's result must not overwrite another's"
+    shipped = default_eval_path(str(POLICIES_DIR / "open-door.pt"), "test", (), plain, False)
+    assert shipped == "runs/eval/open-door-eval-test.json"  # not into the installed package

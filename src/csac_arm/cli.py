@@ -183,6 +183,27 @@ def cmd_dagger(args) -> int:
     return 0
 
 
+def default_eval_path(checkpoint: str, split: str, objects, perturb, stochastic: bool) -> str:
+    """Where ``evaluate`` writes without ``--json``: beside the checkpoint, named by every
+    condition (split, custom objects, camera faults, sampling), so that one condition's
+    result never overwrites another's; a shipped policy's go to runs/eval/, not into the
+    installed package."""
+    from .rl.export import POLICIES_DIR
+
+    path = Path(checkpoint)
+    tag = f"-eval-{split}"
+    if objects:
+        tag += "-" + "+".join(Path(o).stem for o in objects)
+    for name, value in (("depth", perturb.depth_noise), ("colour", perturb.colour_shift),
+                        ("erosion", perturb.mask_erosion)):
+        if value:
+            tag += f"-{name}{value:g}"
+    tag += "-stochastic" if stochastic else ""
+    folder = Path("runs/eval") if path.resolve().parent == POLICIES_DIR else path.parent
+    name = path.stem if path.suffix == ".pt" else path.name  # a run folder: RUN-eval-...json beside it
+    return str(folder / f"{name}{tag}.json")
+
+
 def cmd_evaluate(args) -> int:
     from .common.io import atomic_write_json
     from .experiments.evaluate import COLUMNS, evaluate_checkpoint
@@ -195,7 +216,7 @@ def cmd_evaluate(args) -> int:
                               perturb=perturb if perturb.active else None)
     res["name"] = f"{res['method']} ({res['task']})"
     print(format_table([res], COLUMNS))
-    out = args.json or str(Path(args.checkpoint).with_suffix("")) + f"-eval-{args.split}.json"
+    out = args.json or default_eval_path(args.checkpoint, args.split, args.object or (), perturb, args.stochastic)
     atomic_write_json(out, res)
     print(f"metrics: {out}")
     return 0
@@ -345,7 +366,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--split", default="test", choices=["train", "test", "sample"])
     p.add_argument("--seed", type=int, default=0, help="episode seeds seed, seed + 1, ...")
-    p.add_argument("--json", default=None, help="output file (default: beside the checkpoint)")
+    p.add_argument("--json", default=None, help="output file (default: beside the checkpoint, named by split, "
+                   "objects, camera faults and --stochastic; runs/eval/ for a shipped policy)")
     p.add_argument("--stochastic", action="store_true", help="sample the policy's actions (default: their mean)")
     p.add_argument("--depth-noise", type=float, default=0.0, help="camera policies: depth noise std (m) at 1 m, "
                                                                   "growing with depth^2")
