@@ -247,3 +247,23 @@ def test_cost_action_mean_keeps_the_multiplier_off_the_policy_spread():
                                     for p, b in zip(agent.actor.log_std.parameters(), before)]))
         assert torch.allclose(steps[0], steps[1], atol=1e-8) == (how == "mean"), how
         assert (cost_losses[1] == pytest.approx(cost_losses[2], rel=1e-6)) == (how == "mean"), (how, cost_losses)
+
+
+def test_cost_smoothing_reads_the_cost_near_the_mean_without_charging_the_spread():
+    """cost_smoothing (issue 10): Q_c is read at mu(s) plus a fixed clipped noise, so the cost
+    target depends on the noise drawn, while lambda still leaves the log-std head's step
+    unchanged (the noise does not follow the policy's spread)."""
+    batch = _random_batch(6, 2, 300, 64)
+    steps, cost_losses = [], []
+    for lam, noise_seed in ((0.0, 1), (1000.0, 1), (1000.0, 2)):
+        torch.manual_seed(0)
+        agent = Agent(6, 2, AgentConfig(method="csac", precision="fp32", compile=False, hidden=(32, 32),
+                                        cost_action="mean", cost_smoothing=0.2, lambda_init=lam))
+        before = [p.detach().clone() for p in agent.actor.log_std.parameters()]
+        torch.manual_seed(noise_seed)
+        cost_losses.append(agent.update(batch, 0)["loss_cost_critic"])
+        steps.append(torch.cat([(p.detach() - b).flatten() for p, b in zip(agent.actor.log_std.parameters(), before)]))
+    assert torch.allclose(steps[0], steps[1], atol=1e-8)
+    assert cost_losses[1] != pytest.approx(cost_losses[2], rel=1e-6)
+    with pytest.raises(ValueError, match="cost_smoothing"):
+        AgentConfig(method="csac", cost_smoothing=0.2)  # the sampled action is noisy already

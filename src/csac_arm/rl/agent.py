@@ -134,7 +134,8 @@ class Agent:
             y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
             y_c = None
             if cfg.method == "csac":  # cost_action 'mean': Q_c follows the deterministic policy mu
-                next_qc = (self._target_fwd(next_feat, next_mean) if mean_cost else next_q)[self.n_reward:]
+                next_qc = (self._target_fwd(next_feat, self._smoothed(next_mean)) if mean_cost
+                           else next_q)[self.n_reward:]
                 y_c = losses.cost_target(b.cost, b.done, next_qc, cfg.gamma)
         q = self._critic_fwd(feat, b.act)
         loss_q = losses.critic_loss(q[: self.n_reward], y_r)
@@ -150,7 +151,7 @@ class Agent:
         act, logp, mean_act = self._actor_mean_fwd(feat_d) if mean_cost else (*self._actor_fwd(feat_d), None)
         self.critic.requires_grad_(False)  # the actor's backward needs dQ/da, not the critics' weight grads
         q_pi = self._critic_fwd(feat_d, act)
-        qc_pi = (self._critic_fwd(feat_d, mean_act) if mean_cost else q_pi)[self.n_reward:]
+        qc_pi = (self._critic_fwd(feat_d, self._smoothed(mean_act)) if mean_cost else q_pi)[self.n_reward:]
         self.critic.requires_grad_(True)
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
@@ -179,6 +180,14 @@ class Agent:
         return dict(loss_reward_critic=loss_q.item(), loss_cost_critic=loss_qc.item(), loss_actor=loss_pi.item(),
                     loss_alpha=loss_alpha.item(), alpha=self.alpha, lam=self.lam, theta=theta, cost_estimate=jc,
                     q_reward=q[: self.n_reward].mean().item(), entropy=-logp.mean().item())
+
+    def _smoothed(self, mean_act: torch.Tensor) -> torch.Tensor:
+        """mu(s) with AgentConfig.cost_smoothing's clipped noise, inside the action box."""
+        sigma = self.cfg.cost_smoothing
+        if sigma <= 0:
+            return mean_act
+        noise = (torch.randn_like(mean_act) * sigma).clamp(-2.5 * sigma, 2.5 * sigma)
+        return (mean_act + noise).clamp(-1.0, 1.0)
 
     def _cost_estimate(self, b: Batch, qc_pi: torch.Tensor) -> float:
         how = self.cfg.cost_estimate

@@ -117,6 +117,16 @@ class AgentConfig:
     entropy bonus swamps the reward (results/cpu-scratch-horizon: lambda 300, alpha 0.3 -> 7,
     validation success 100 -> 5-45 %). With 'mean' the spread sees only the reward and the
     entropy. The reward side stays Eq. 21/25's soft, sampled one."""
+    cost_smoothing: float = 0.0
+    """With cost_action 'mean': std of a fixed Gaussian noise (clipped at 2.5 std, in the
+    [-1, 1] action units) added to mu(s) where the cost critic is read, in the actor's cost
+    term and in the cost target (TD3's target policy smoothing, Fujimoto et al. 2018). Why:
+    the actor minimises lambda Q_c at a single action, so at a large lambda it steers mu into
+    the cost critic's errors, whose targets then read the same errors back: on the valve the
+    cost critic's loss rose from 0.06 to 15 and the policy collapsed once lambda passed ~40
+    (results/cpu-scratch-horizon-lr). Unlike 'sampled', the noise does not follow the policy's
+    own spread, so lambda cannot shrink that spread (the charge for the noise is a constant).
+    0: off."""
     encoder: str = "auto"
     """Point clouds: 'shared' trains a PointNet by the critic loss (end-to-end; the actor
     reads its features detached); 'none' for flat observations (state, or the frozen
@@ -145,6 +155,9 @@ class AgentConfig:
             raise ValueError(f"unknown cost_estimate {self.cost_estimate!r}; known: {COST_ESTIMATES}")
         if self.cost_action not in COST_ACTIONS:
             raise ValueError(f"unknown cost_action {self.cost_action!r}; known: {COST_ACTIONS}")
+        if self.cost_smoothing < 0 or (self.cost_smoothing > 0 and self.cost_action != "mean"):
+            raise ValueError(f"cost_smoothing must be >= 0 and needs cost_action 'mean' (the sampled action is "
+                             f"already noisy), got {self.cost_smoothing} with {self.cost_action!r}")
         if self.budget_unit not in BUDGET_UNITS:
             raise ValueError(f"unknown budget_unit {self.budget_unit!r}; known: {BUDGET_UNITS}")
         if self.budget_unit == "horizon" and self.cost_estimate not in ("episodes", "deterministic"):
@@ -308,7 +321,7 @@ class TrainConfig:
 
 
 SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",
-                        "cost_action": "sampled"}
+                        "cost_action": "sampled", "cost_smoothing": 0.0}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua"}
