@@ -23,8 +23,9 @@ The object description is a JSON file (or the same fields as keyword arguments):
 
 Keys of ``parts`` are body names (every geom of the body gets the class) or geom names
 (overriding the body's class). Classes: handle, door, cabinet, fixlink, switchlink, other.
-The MJCF worldbody must hold exactly one body (or ``body`` names the one to take) (the root, placed on the table in front
-of the robot with the task's pose randomisation), with the object's front towards -x.
+The MJCF worldbody must hold exactly one body, or ``body`` names the one to take. That body
+is the root, placed on the table in front of the robot with the task's pose randomisation,
+with the object's front towards -x.
 The root's own ``pos`` and orientation are kept as an offset from that placement.
 Without ``grasp_site`` the reach target is the centre of the geoms of the target part
 (``target_part``: default switchlink for a turn task, else handle) and the scripted
@@ -107,9 +108,14 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
         raise ValueError(f"custom object: {mjcf} worldbody must hold exactly one body, found {len(roots)}; "
                          f"\"body\": NAME takes one body's subtree out of a larger scene")
 
-    for body in spec.bodies:  # unnamed joints (as unnamed geoms below): <body>_joint<k>
-        for k, jnt in enumerate(j for j in body.joints if not j.name):
-            jnt.name = f"{body.name or 'body'}_joint{k}"
+    joint_names = {j.name for j in spec.joints if j.name}
+    for jnt in spec.joints:  # unnamed joints (as unnamed geoms below): <body>_joint<k>, unique
+        if not jnt.name:
+            k = 0
+            while f"{jnt.parent.name or 'body'}_joint{k}" in joint_names:
+                k += 1
+            jnt.name = f"{jnt.parent.name or 'body'}_joint{k}"
+            joint_names.add(jnt.name)
     joint = spec.joint(desc["joint"]) if desc["joint"] else None
     if joint is None:
         raise ValueError(f"custom object: joint {desc['joint']!r} not found in {mjcf}; its joints: "
