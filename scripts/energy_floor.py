@@ -14,10 +14,10 @@ line's length, the floor at T, and the steps the floor would need to reach a tar
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 
+from csac_arm.common.io import atomic_write_json
 from csac_arm.rl.checkpoint import load_agent
 from csac_arm.rl.config import VALIDATION_SEED
 from csac_arm.rl.env_factory import make_env_for
@@ -65,8 +65,7 @@ def main() -> None:
     for k, v in summary.items():
         print(f"  {k:18s} {v:8.3f}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(dict(checkpoint=args.checkpoint, split=args.split, median=summary, episodes=rows), f, indent=1)
+        atomic_write_json(args.json, dict(checkpoint=args.checkpoint, split=args.split, median=summary, episodes=rows))
 
 
 if __name__ == "__main__":

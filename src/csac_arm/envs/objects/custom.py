@@ -107,14 +107,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
         raise ValueError(f"custom object: {mjcf} worldbody must hold exactly one body, found {len(roots)}; "
                          f"\"body\": NAME takes one body's subtree out of a larger scene")
 
-    joint_names = {j.name for j in spec.joints if j.name}
-    for jnt in spec.joints:  # unnamed joints (as unnamed geoms below): <body>_joint<k>, unique
-        if not jnt.name:
-            k = 0
-            while f"{jnt.parent.name or 'body'}_joint{k}" in joint_names:
-                k += 1
-            jnt.name = f"{jnt.parent.name or 'body'}_joint{k}"
-            joint_names.add(jnt.name)
+    _name_unnamed(spec.joints, "joint")  # third-party assets name few joints and geoms
     joint = spec.joint(desc["joint"]) if desc["joint"] else None
     if joint is None:
         raise ValueError(f"custom object: joint {desc['joint']!r} not found in {mjcf}; its joints: "
@@ -132,15 +125,9 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     if not isinstance(self_collision, bool):
         raise ValueError(f"custom object: self_collision must be true or false, got {self_collision!r}")
     extra = SELF_COLLISION_BIT if self_collision else 0
-    taken = {g.name for g in spec.geoms if g.name}
+    _name_unnamed(spec.geoms, "geom")
     for geom in spec.geoms:
         body = geom.parent
-        if not geom.name:  # third-party assets name few geoms: <body>_geom<k>, unique
-            k = 0
-            while f"{body.name or 'body'}_geom{k}" in taken:
-                k += 1
-            geom.name = f"{body.name or 'body'}_geom{k}"
-            taken.add(geom.name)
         if geom.contype or geom.conaffinity:  # visual-only geoms of the source stay so
             geom.contype, geom.conaffinity = WORLD_CONTYPE | extra, WORLD_CONAFFINITY | extra
         cls = desc["parts"].get(geom.name, desc["parts"].get(body.name))
@@ -177,6 +164,18 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
                         sort_keys=True, default=str)
     obj.uid = hashlib.sha1(digest.encode()).hexdigest()[:12]
     return obj
+
+
+def _name_unnamed(elements, kind: str) -> None:
+    """Name every unnamed element ``<body>_<kind><k>``, unique among the names already taken."""
+    taken = {e.name for e in elements if e.name}
+    for e in elements:
+        if not e.name:
+            k = 0
+            while f"{e.parent.name or 'body'}_{kind}{k}" in taken:
+                k += 1
+            e.name = f"{e.parent.name or 'body'}_{kind}{k}"
+            taken.add(e.name)
 
 
 def _place(placement: dict, pos: list[float], quat: list[float]) -> tuple[list[float], list[float]]:
