@@ -79,3 +79,13 @@ def test_shipped_policy_sees_the_observation_it_was_trained_on(task):
     cfg, agent = load_agent(POLICIES_DIR / f"{task}.pt")
     res = evaluate_policy(agent, make_env_for(cfg, "test"), None, episodes=1)
     assert 0 <= res["success_rate"] <= 1 and np.isfinite(res["energy"]) and res["energy"] > 0
+
+
+def test_validation_follows_the_training_distribution():
+    from csac_arm.rl.config import TrainConfig
+
+    assert TrainConfig(train_split="sample").val_split == "sample"
+    assert TrainConfig(train_split="sample-wide").val_split == "sample-wide"
+    TrainConfig(train_split="sample-wide", eval_split="sample-wide", keep_best=True, eval_every=10)
+    with pytest.raises(ValueError, match="train_split"):
+        TrainConfig(train_split="test")

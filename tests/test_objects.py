@@ -46,3 +46,51 @@ def test_objects_are_labelled_and_varied(category):
     if category == "valve":
         assert {o.params["valve_type"] for o in objs} == {"wheel", "lever"}
         assert {"switchlink", "fixlink"} == {p for o in objs for p in o.parts.values()}
+
+
+def _rounded(x):
+    if isinstance(x, dict):
+        return {k: _rounded(v) for k, v in sorted(x.items())}
+    if isinstance(x, (list, tuple)):
+        return [_rounded(v) for v in x]
+    return round(float(x), 9) if isinstance(x, (float, np.floating)) else x
+
+
+# The train and test instances that every committed result was measured on: a digest of
+# their drawn parameters (the wide ranges added later must leave them as they were).
+BASE_DIGESTS = {"door": "f947e708c9c08ead", "drawer": "a4c6c25958250d3f", "valve": "a2fbadb961031983"}
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_base_instances_are_what_the_results_were_measured_on(category):
+    import hashlib
+    import json
+
+    rows = []
+    for i in (*TRAIN_IDS, *TEST_IDS):
+        o = make_object(category, i)
+        params = {k: v for k, v in o.params.items() if k != "standoff"}  # recorded since, always 6 cm
+        rows.append(json.dumps(_rounded([o.target, list(o.init_range), params])))
+    assert hashlib.sha256("\n".join(rows).encode()).hexdigest()[:16] == BASE_DIGESTS[category]
+
+
+def test_wide_objects_reach_past_the_base_ranges_and_keep_their_own_names():
+    from csac_arm.envs.objects.handles import PAD_CLEARANCE, STANDOFF
+
+    rng = np.random.default_rng(0)
+    ids = [draw_instance("sample-wide", rng) for _ in range(60)]
+    doors = [make_object("door", i, wide=True) for i in ids]
+    drawers = [make_object("drawer", i, wide=True) for i in ids]
+    assert doors[0].name == f"door-wide-{ids[0]}" != make_object("door", ids[0]).name  # scene cache keys differ
+    standoffs = [o.params["standoff"] for o in doors + drawers]
+    assert min(standoffs) < 0.03 and max(standoffs) > STANDOFF
+    assert min(o.target for o in doors) < 0.75 and not all(o.params["handle_vertical"] for o in doors)
+    assert min(o.params["damping"] for o in drawers) < 1.0 and max(o.params["width"] for o in drawers) > 0.52
+    assert {o.params["handle_type"] for o in drawers} == {"bar", "knob", "u"}
+    # a handle nearer its face than the pads are long is grasped near the pads' tips
+    close = min(drawers, key=lambda o: o.params["standoff"])
+    site_x = close.spec.site("grasp").pos[0]
+    face_x = close.params["handle_pos"][0] + close.params["standoff"]
+    assert face_x - site_x == pytest.approx(PAD_CLEARANCE)
+    for o in doors + drawers:
+        assert o.spec.compile() is not None

@@ -7,8 +7,9 @@ import sys
 from pathlib import Path
 
 from .envs import CONTROL_MODES, TASK_NAMES
+from .envs.objects import SPLITS
 from .perception.sampling import SAMPLER_VARIANTS
-from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS, POINT_OBS
+from .rl.config import COST_ESTIMATES, METHODS, OBS_KINDS, POINT_OBS, TRAIN_SPLITS
 
 
 def _add_object(p: argparse.ArgumentParser) -> None:
@@ -18,7 +19,7 @@ def _add_object(p: argparse.ArgumentParser) -> None:
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--split", default="test", choices=["train", "test", "sample"], help="object instances to use")
+    p.add_argument("--split", default="test", choices=list(SPLITS), help="object instances to use")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (episode k uses seed + k)")
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
 
@@ -313,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--init-policy", default=None, help="a policy file (e.g. from `csac-arm dagger`) whose actor "
                                                        "starts the run")
     p.add_argument("--bc-weight", type=float, default=0.0, help="TD3+BC actor term on the demo rows (0: off)")
-    p.add_argument("--train-split", default="train", choices=["train", "sample"],
+    p.add_argument("--train-split", default="train", choices=list(TRAIN_SPLITS),
                    help="training objects: the 4 fixed instances, or a fresh sampled instance per episode")
     p.add_argument("--num-envs", type=int, default=1, help="environments collected from at once")
     p.add_argument("--updates-per-step", type=int, default=1, help="gradient updates per env step (UTD)")
@@ -338,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=40, help="episodes collected per iteration")
     p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
     p.add_argument("--val-episodes", type=int, default=30, help="validation episodes per iteration (sampled objects)")
-    p.add_argument("--train-split", default="sample", choices=["train", "sample"])
+    p.add_argument("--train-split", default="sample", choices=list(TRAIN_SPLITS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder (default runs/dagger/TASK-OBS-sSEED)")
     p.set_defaults(func=cmd_dagger)
@@ -364,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
     p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")
     p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--split", default="test", choices=["train", "test", "sample"])
+    p.add_argument("--split", default="test", choices=list(SPLITS))
     p.add_argument("--seed", type=int, default=0, help="episode seeds seed, seed + 1, ...")
     p.add_argument("--json", default=None, help="output file (default: beside the checkpoint, named by split, "
                    "objects, camera faults and --stochastic; runs/eval/ for a shipped policy)")
@@ -406,7 +407,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="open-door", choices=TASK_NAMES)
     p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian noise on the oracle's actions")
-    p.add_argument("--split", default="train", choices=["train", "sample"],
+    p.add_argument("--split", default="train", choices=list(TRAIN_SPLITS),
                    help="objects: the 4 training instances, or a fresh sampled instance per episode")
     p.add_argument("--obs", default="state", choices=[k for k in OBS_KINDS if k == "state" or k.endswith("-frozen")])
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)

@@ -37,7 +37,7 @@ from gymnasium import spaces
 from ..common.config import RewardScales, TaskConfig
 from . import kinematics, robot
 from .camera import PartCamera
-from .objects import ArticulatedObject, draw_instance, make_object
+from .objects import SPLITS, ArticulatedObject, draw_instance, make_object
 from .observe import OBS_MODES, OBS_VERSION, ObservationMixin
 from .scene import Scene, compile_scene
 
@@ -73,8 +73,8 @@ class ArmTaskEnv(ObservationMixin, gym.Env):
             raise ValueError(f"unknown control_mode {control_mode!r}; known: {CONTROL_MODES}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"unknown render_mode {render_mode!r}; known: None, 'rgb_array'")
-        if split not in ("train", "test", "sample"):
-            raise ValueError(f"unknown split {split!r}; known: train, test, sample")
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; known: {', '.join(SPLITS)}")
         if config is None:
             config = TaskConfig(reward=self.default_reward, energy_beta=self.default_energy_beta)
         if not isinstance(config, TaskConfig):
@@ -106,11 +106,13 @@ class ArmTaskEnv(ObservationMixin, gym.Env):
         if self._objects is not None:
             idx = int(options.get("object_index", self.np_random.integers(len(self._objects))))
             return self._objects[idx]
+        wide = self.split == "sample-wide"
         if "instance_id" in options:
-            return make_object(self.category, int(options["instance_id"]))
+            return make_object(self.category, int(options["instance_id"]), wide=wide)
         if self._instance_ids is not None:
-            return make_object(self.category, int(self._instance_ids[self.np_random.integers(len(self._instance_ids))]))
-        return make_object(self.category, draw_instance(self.split, self.np_random))
+            return make_object(self.category, int(self._instance_ids[self.np_random.integers(len(self._instance_ids))]),
+                               wide=wide)
+        return make_object(self.category, draw_instance(self.split, self.np_random), wide=wide)
 
     def _load(self, obj: ArticulatedObject) -> None:
         if obj.scene_key in self._scenes:

@@ -180,10 +180,10 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     runs = Path(runs)
     out = trial_dir(runs, task, method, init, seed)
     done = out / "eval.json"
-    if done.exists():
-        _evaluate_best(exp, out)  # a trial finished by code older than these files gets them now
-        return json.loads(done.read_text())
     base = exp.train_config(task, method, init, seed, demos=None if init == "scratch" else "x")
+    if done.exists():
+        _evaluate_best(exp, out, base.val_split)  # a trial finished by code older than these files gets them now
+        return json.loads(done.read_text())
     demos = str(demo_file(runs, exp, base)) if init == "demo" else None
     cfg = replace(base, demos=demos)
     from ..rl.trainer import Trainer
@@ -192,10 +192,10 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     Trainer(cfg, out, progress=progress).train()
     wall = time.time() - t0
     if exp.val_episodes > 0:
-        val = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.val_episodes, split="sample",
+        val = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.val_episodes, split=cfg.val_split,
                                   seed=VALIDATION_SEED, per_episode=True)
         atomic_write_json(out / "val.json", val)
-    _evaluate_best(exp, out)
+    _evaluate_best(exp, out, cfg.val_split)
     res = evaluate_checkpoint(out / "checkpoint.pt", episodes=exp.eval_episodes, split=exp.eval_split,
                               per_episode=True)
     res.update(task=task, method=method, init=init, seed=seed, train_wall_s_this_session=wall)
@@ -203,7 +203,7 @@ def run_trial(exp: ExperimentConfig, runs: str | Path, task: str, method: str, i
     return res
 
 
-def _evaluate_best(exp: ExperimentConfig, out: Path) -> None:
+def _evaluate_best(exp: ExperimentConfig, out: Path, val_split: str) -> None:
     """keep_best's policy (best.pt) measured as the final one is: best_val.json (validation,
     what ship_policies selects on) and best_eval.json (the held-out test), where missing."""
     from .evaluate import evaluate_checkpoint
@@ -212,7 +212,7 @@ def _evaluate_best(exp: ExperimentConfig, out: Path) -> None:
         return
     if exp.val_episodes > 0 and not (out / "best_val.json").exists():
         atomic_write_json(out / "best_val.json", evaluate_checkpoint(
-            out / "best.pt", episodes=exp.val_episodes, split="sample", seed=VALIDATION_SEED, per_episode=True))
+            out / "best.pt", episodes=exp.val_episodes, split=val_split, seed=VALIDATION_SEED, per_episode=True))
     if not (out / "best_eval.json").exists():
         atomic_write_json(out / "best_eval.json", evaluate_checkpoint(
             out / "best.pt", episodes=exp.eval_episodes, split=exp.eval_split, per_episode=True))

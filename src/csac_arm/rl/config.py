@@ -32,6 +32,10 @@ POINT_OBS = ("points-gt", "points")
 VALIDATION_SEED = 50_000
 """First episode seed of validation episodes: objects freshly sampled ('sample' split, never
 a held-out test id). Models are selected on these, never on the test episodes reported."""
+TRAIN_SPLITS = ("train", "sample", "sample-wide")
+"""Object splits a run may train on (never the held-out 'test')."""
+VALIDATION_SPLITS = ("sample", "sample-wide")
+"""Object splits of validation episodes (fresh ids, never a test id)."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
 """The paper's theta schedule (Section 5.4): (env step, per-step budget) pairs."""
@@ -248,15 +252,16 @@ class TrainConfig:
     """Seed of the first episode of every periodic evaluation: the same episodes each time,
     so that the learning curve shows the policy's change, not the draw of objects."""
     train_split: str = "train"
-    """Object split of the training env: 'train' (the 4 fixed training instances per task) or
-    'sample' (a fresh procedural instance every episode, never a held-out id)."""
+    """Object split of the training env: 'train' (the 4 fixed training instances per task),
+    'sample' (a fresh procedural instance every episode, never a held-out id) or
+    'sample-wide' (the same from the generator's wide ranges; README "Objects")."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
     keep_best: bool = False
     """Also keep the policy of the best periodic evaluation (highest success, then lowest
     energy) as best.pt in the run folder (a policy file: ``csac-arm evaluate --checkpoint``,
     ``ship_policies``). Model selection, so it needs validation episodes: eval_split 'sample'
-    (never the held-out test ids), and eval_every > 0."""
+    or 'sample-wide' (never the held-out test ids), and eval_every > 0."""
     objects: tuple[str, ...] = ()
     """Custom object files (JSON, README "Bring your own object"): the run trains and
     evaluates on these instead of the procedural objects of the splits."""
@@ -284,8 +289,9 @@ class TrainConfig:
     """The algorithm."""
 
     def __post_init__(self):
-        if self.train_split not in ("train", "sample"):
-            raise ValueError(f"train_split must be 'train' or 'sample' (never the held-out 'test'), got {self.train_split!r}")
+        if self.train_split not in TRAIN_SPLITS:
+            raise ValueError(f"train_split must be one of {TRAIN_SPLITS} (never the held-out 'test'), got "
+                             f"{self.train_split!r}")
         if self.obs not in OBS_KINDS:
             raise ValueError(f"unknown obs {self.obs!r}; known: {OBS_KINDS}")
         from ..perception.sampling import SAMPLER_VARIANTS
@@ -299,8 +305,9 @@ class TrainConfig:
         if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
             raise ValueError(f"need 0 <= demo_fraction < 1, bc_steps >= 0 and critic_warmup >= 0, got "
                              f"{self.demo_fraction}, {self.bc_steps}, {self.critic_warmup}")
-        if self.keep_best and (self.eval_split != "sample" or self.eval_every <= 0):
+        if self.keep_best and (self.eval_split not in VALIDATION_SPLITS or self.eval_every <= 0):
             raise ValueError("keep_best selects a model on the periodic evaluations: it needs eval_split 'sample' "
+                             "or 'sample-wide' "
                              f"(validation episodes, not the test ids) and eval_every > 0, got {self.eval_split!r}, "
                              f"{self.eval_every}")
         if (self.bc_steps or self.critic_warmup) and not self.demos:
@@ -318,6 +325,12 @@ class TrainConfig:
         if self.start_steps < 0 or self.update_after < 0:
             raise ValueError(f"need start_steps >= 0 and update_after >= 0, got {self.start_steps}, {self.update_after}")
         object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
+
+    @property
+    def val_split(self) -> str:
+        """The split of this run's validation episodes: fresh objects of its training
+        distribution ('sample-wide' for a run that trains there, else 'sample')."""
+        return "sample-wide" if self.train_split == "sample-wide" else "sample"
 
 
 SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",

@@ -4,6 +4,9 @@ An object is a pure function of (category, instance id). Splits:
   train:  ids 0..3 (4 per category, as in the paper)
   test:   ids 1000..1019 (20 held-out per category)
   sample: a fresh id >= 1_000_000 drawn from the episode's generator
+  sample-wide: a fresh id, built from the wide ranges (``WIDE_DOORS``...: handle standoff,
+      proportions, damping, targets beyond the base ones) in a stream of its own, so that
+      the base instances, the test ids among them, are what they were
 """
 
 from __future__ import annotations
@@ -19,16 +22,17 @@ from .valve import make_valve
 TRAIN_IDS = (0, 1, 2, 3)
 TEST_IDS = tuple(range(1000, 1020))
 SAMPLE_MIN_ID = 1_000_000
-SPLITS = ("train", "test", "sample")
+SPLITS = ("train", "test", "sample", "sample-wide")
 
 _MAKERS = {"door": make_door, "drawer": make_drawer, "valve": make_valve}
 
 
-def make_object(category: str, instance_id: int) -> ArticulatedObject:
-    """Build object ``instance_id`` of ``category`` ('door', 'drawer' or 'valve')."""
+def make_object(category: str, instance_id: int, wide: bool = False) -> ArticulatedObject:
+    """Build object ``instance_id`` of ``category`` ('door', 'drawer' or 'valve'), from
+    the wide ranges if ``wide`` (the 'sample-wide' split)."""
     if category not in _MAKERS:
         raise ValueError(f"unknown object category {category!r}; known: {sorted(_MAKERS)}")
-    return _MAKERS[category](int(instance_id))
+    return _MAKERS[category](int(instance_id), wide=wide)
 
 
 def split_ids(split: str) -> tuple[int, ...]:
@@ -37,12 +41,12 @@ def split_ids(split: str) -> tuple[int, ...]:
         return TRAIN_IDS
     if split == "test":
         return TEST_IDS
-    raise ValueError(f"split {split!r} has no fixed ids; fixed splits: train, test (or use 'sample')")
+    raise ValueError(f"split {split!r} has no fixed ids; fixed splits: train, test (or use 'sample' or 'sample-wide')")
 
 
 def draw_instance(split: str, rng: np.random.Generator) -> int:
     """An instance id of ``split`` drawn with ``rng``."""
-    if split == "sample":
+    if split in ("sample", "sample-wide"):
         return int(rng.integers(SAMPLE_MIN_ID, 2**31 - 1))
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; known: {SPLITS}")

@@ -111,5 +111,14 @@ class PartBuilder:
         return name
 
 
+def draw(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
+    """A uniform draw from ``bounds``; a fixed value (lo == hi) draws nothing, so that a
+    range added to a generator leaves its other draws, and so its instances, unchanged."""
+    lo, hi = bounds
+    if lo > hi:
+        raise ValueError(f"range {bounds} has lo > hi")
+    return float(lo) if lo == hi else float(rng.uniform(lo, hi))
+
+
 def random_color(rng: np.random.Generator, lo: float = 0.25, hi: float = 0.9) -> tuple:
     return (*rng.uniform(lo, hi, size=3), 1.0)

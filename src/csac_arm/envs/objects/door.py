@@ -2,24 +2,60 @@
 
 from __future__ import annotations
 
-from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, instance_rng, random_color
-from .handles import HANDLE_TYPES, add_handle
+from dataclasses import dataclass
+
+from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, instance_rng, random_color
+from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle
 
 WALL = 0.018  # carcass wall and door thickness (m)
 
 
-def make_door(instance_id: int) -> ArticulatedObject:
-    rng = instance_rng("door", instance_id)
-    width, height, depth = rng.uniform(0.34, 0.48), rng.uniform(0.40, 0.60), rng.uniform(0.30, 0.40)
-    plinth = rng.uniform(0.0, 0.10)
+@dataclass(frozen=True)
+class DoorRanges:
+    """What a cabinet with a hinged door is drawn from (m, rad, N m s/rad, N m)."""
+
+    width: tuple[float, float] = (0.34, 0.48)
+    height: tuple[float, float] = (0.40, 0.60)
+    depth: tuple[float, float] = (0.30, 0.40)
+    plinth: tuple[float, float] = (0.0, 0.10)
+    h_frac: tuple[float, float] = (0.35, 0.65)
+    """Height of the handle, as a fraction of the door's."""
+    edge: tuple[float, float] = (0.045, 0.08)
+    """Distance of the handle from the door's free edge."""
+    damping: tuple[float, float] = (0.05, 0.6)
+    friction: tuple[float, float] = (0.0, 0.3)
+    target: tuple[float, float] = (0.75, 1.0)
+    min_handle_z: float = 0.0
+    """Lowest handle height above the table (m): lower ones are raised to it."""
+    horizontal: float = 0.0
+    """Probability of a horizontal handle (0, the base doors: all vertical, nothing drawn)."""
+    handles: HandleRanges = BASE_HANDLES
+
+
+BASE_DOORS = DoorRanges()
+WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.44), plinth=(0.0, 0.14),
+                        h_frac=(0.25, 0.75), edge=(0.035, 0.12), damping=(0.02, 1.5), friction=(0.0, 0.6),
+                        target=(0.35, 1.05), min_handle_z=0.15, horizontal=0.25, handles=WIDE_HANDLES)
+
+
+def make_door(instance_id: int, wide: bool = False) -> ArticulatedObject:
+    """Cabinet ``instance_id``; ``wide``: drawn from ``WIDE_DOORS`` (its own stream and name)."""
+    stream = "door-wide" if wide else "door"
+    ranges, name = (WIDE_DOORS if wide else BASE_DOORS), f"{stream}-{instance_id}"
+    rng = instance_rng(stream, instance_id)
+    width, height, depth = draw(rng, ranges.width), draw(rng, ranges.height), draw(rng, ranges.depth)
+    plinth = draw(rng, ranges.plinth)
     hinge = str(rng.choice(["left", "right"]))  # as seen from the robot (left is +y)
     kind = str(rng.choice(HANDLE_TYPES))
-    h_frac, edge = rng.uniform(0.35, 0.65), rng.uniform(0.045, 0.08)
-    damping, friction = rng.uniform(0.05, 0.6), rng.uniform(0.0, 0.3)
-    target = rng.uniform(0.75, 1.0)  # rad
+    h_frac, edge = draw(rng, ranges.h_frac), draw(rng, ranges.edge)
+    damping, friction = draw(rng, ranges.damping), draw(rng, ranges.friction)
+    target = draw(rng, ranges.target)  # rad
     body_rgba, door_rgba, handle_rgba = random_color(rng), random_color(rng), random_color(rng, 0.05, 0.5)
+    vertical = True if ranges.horizontal == 0 else bool(rng.uniform() >= ranges.horizontal)
+    if not vertical:
+        edge = max(edge, 0.15)  # a horizontal bar (half length <= 12 cm) stays on the door
 
-    b = PartBuilder(f"door-{instance_id}")
+    b = PartBuilder(name)
     root = b.spec.worldbody.add_body(name="root")
     z0, z1 = plinth, plinth + height
     hw = width / 2
@@ -39,10 +75,11 @@ def make_door(instance_id: int) -> ArticulatedObject:
     b.geom(door, "door", "box", [WALL / 2, hw, height / 2], [0, -s * hw, z0 + height / 2], door_rgba,
            mass=2.0)
     handle = add_handle(b, door, kind, face_x=-WALL / 2, y=-s * (width - edge),
-                        z=z0 + h_frac * height, vertical=True, rng=rng, rgba=handle_rgba)
+                        z=max(z0 + h_frac * height, ranges.min_handle_z), vertical=vertical, rng=rng, rgba=handle_rgba,
+                        ranges=ranges.handles)
     params = dict(width=width, height=height, depth=depth, plinth=plinth, hinge=hinge,
                   damping=damping, friction=friction, **handle)
-    return ArticulatedObject(name=f"door-{instance_id}", category="door", spec=b.spec, joint="hinge",
+    return ArticulatedObject(name=name, category="door", spec=b.spec, joint="hinge",
                              target=float(target), relative_target=False, init_range=(0.0, 0.05),
                              parts=b.parts, grasp_site="grasp", params=params)
 

@@ -2,26 +2,57 @@
 
 from __future__ import annotations
 
-from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, instance_rng, random_color
-from .handles import HANDLE_TYPES, add_handle
+from dataclasses import dataclass
+
+from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, draw, instance_rng, random_color
+from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle
 
 WALL = 0.015  # carcass wall thickness (m)
 GAP = 0.004  # clearance between a drawer and its opening (m)
 
 
-def make_drawer(instance_id: int) -> ArticulatedObject:
-    rng = instance_rng("drawer", instance_id)
+@dataclass(frozen=True)
+class DrawerRanges:
+    """What a cabinet of drawers is drawn from (m, N s/m, N)."""
+
+    width: tuple[float, float] = (0.36, 0.52)
+    depth: tuple[float, float] = (0.32, 0.42)
+    slot: tuple[float, float] = (0.14, 0.20)
+    """Height of one drawer opening."""
+    plinth: tuple[float, float] = (0.03, 0.12)
+    plinth_three: tuple[float, float] = (0.03, 0.06)
+    """The plinth of a cabinet of three drawers (lower, to keep the top one in reach)."""
+    damping: tuple[float, float] = (1.0, 8.0)
+    friction: tuple[float, float] = (0.0, 2.0)
+    target: tuple[float, float] = (0.16, 0.22)
+    handle_offset: tuple[float, float] = (0.0, 0.0)
+    """Sideways offset of the handles, as a fraction of the room beside the handle."""
+    handles: HandleRanges = BASE_HANDLES
+
+
+BASE_DRAWERS = DrawerRanges()
+WIDE_DRAWERS = DrawerRanges(width=(0.30, 0.70), depth=(0.28, 0.46), slot=(0.11, 0.26), plinth=(0.0, 0.16),
+                            plinth_three=(0.0, 0.06), damping=(0.05, 10.0), friction=(0.0, 3.0),
+                            target=(0.10, 0.22), handle_offset=(-0.8, 0.8), handles=WIDE_HANDLES)
+
+
+def make_drawer(instance_id: int, wide: bool = False) -> ArticulatedObject:
+    """Cabinet ``instance_id``; ``wide``: drawn from ``WIDE_DRAWERS`` (its own stream and name)."""
+    stream = "drawer-wide" if wide else "drawer"
+    ranges, name = (WIDE_DRAWERS if wide else BASE_DRAWERS), f"{stream}-{instance_id}"
+    rng = instance_rng(stream, instance_id)
     n = int(rng.integers(1, 4))
-    width, depth = rng.uniform(0.36, 0.52), rng.uniform(0.32, 0.42)
-    slot = rng.uniform(0.14, 0.20)  # height of one drawer opening
-    plinth = rng.uniform(0.03, 0.12 if n < 3 else 0.06)
+    width, depth = draw(rng, ranges.width), draw(rng, ranges.depth)
+    slot = draw(rng, ranges.slot)  # height of one drawer opening
+    plinth = draw(rng, ranges.plinth if n < 3 else ranges.plinth_three)
     target_index = int(rng.integers(0, n))
     kind = str(rng.choice(HANDLE_TYPES))
-    damping, friction = rng.uniform(1.0, 8.0), rng.uniform(0.0, 2.0)
-    target = rng.uniform(0.16, 0.22)  # m
+    damping, friction = draw(rng, ranges.damping), draw(rng, ranges.friction)
+    target = draw(rng, ranges.target)  # m
     body_rgba, front_rgba, handle_rgba = random_color(rng), random_color(rng), random_color(rng, 0.05, 0.5)
+    offset = draw(rng, ranges.handle_offset)
 
-    b = PartBuilder(f"drawer-{instance_id}")
+    b = PartBuilder(name)
     root = b.spec.worldbody.add_body(name="root")
     height = n * slot + (n + 1) * WALL
     hw = width / 2
@@ -38,11 +69,11 @@ def make_drawer(instance_id: int) -> ArticulatedObject:
     inner_w = width - 2 * WALL - 2 * GAP
     box_h = slot - 2 * GAP
     box_d = depth - WALL - 0.02
+    target = min(target, 0.85 * box_d)  # never binds for the base ranges
     handle = {}
     for k in range(n):
         zc = z0 + WALL + k * (slot + WALL) + slot / 2
-        name = "drawer" if k == target_index else f"drawer_{k}"
-        body = root.add_body(name=name, pos=[0, 0, zc])
+        body = root.add_body(name="drawer" if k == target_index else f"drawer_{k}", pos=[0, 0, zc])
         body.add_joint(name="slide" if k == target_index else f"slide_{k}", type=SLIDE, axis=[-1, 0, 0],
                        range=[0, box_d * 0.9], limited=LIMITED, damping=damping, frictionloss=friction,
                        armature=0.05)
@@ -56,11 +87,12 @@ def make_drawer(instance_id: int) -> ArticulatedObject:
         b.geom(body, "door", "box", [0.005, inner_w / 2, box_h / 2 * 0.8], [box_d - 0.005, 0, -box_h * 0.1],
                front_rgba, mass=0.3)
         # every drawer gets a handle of the same style; only the target's has the grasp site
-        h = add_handle(b, body, kind, face_x=-0.02, y=0.0, z=0.0, vertical=False, rng=rng,
-                       rgba=handle_rgba, site=k == target_index)
+        room = max(hw - WALL - 0.13, 0.0)  # a 12 cm bar (plus a margin) stays on the front
+        h = add_handle(b, body, kind, face_x=-0.02, y=offset * room, z=0.0, vertical=False, rng=rng,
+                       rgba=handle_rgba, site=k == target_index, ranges=ranges.handles)
         handle = h if k == target_index else handle
     params = dict(n_drawers=n, target_index=target_index, width=width, depth=depth, slot=slot,
                   plinth=plinth, damping=damping, friction=friction, **handle)
-    return ArticulatedObject(name=f"drawer-{instance_id}", category="drawer", spec=b.spec, joint="slide",
+    return ArticulatedObject(name=name, category="drawer", spec=b.spec, joint="slide",
                              target=float(target), relative_target=False, init_range=(0.0, 0.02),
                              parts=b.parts, grasp_site="grasp", params=params)

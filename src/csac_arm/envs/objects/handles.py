@@ -2,13 +2,39 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
-from .base import PartBuilder
+from ..robot import PAD_HALF
+from .base import PartBuilder, draw
 
 HANDLE_TYPES = ("bar", "knob", "u")
 STANDOFF = 0.06  # distance (m) of the grasped section in front of the face: clears the pads
+KNOB_MIN_STANDOFF = 0.035  # a knob's disc (half length 1.2 cm) must clear the face
+PAD_CLEARANCE = PAD_HALF[2] + 0.01  # tool point to face (m): the 7 cm pads' tips stop 1 cm short of it
+
+
+@dataclass(frozen=True)
+class HandleRanges:
+    """What a handle's shape is drawn from; a range (lo, hi) with lo == hi draws nothing."""
+
+    standoff: tuple[float, float] = (STANDOFF, STANDOFF)
+    """Distance (m) of the grasped section in front of the face (knobs: at least
+    ``KNOB_MIN_STANDOFF``)."""
+    half: tuple[float, float] = (0.06, 0.10)
+    """Half length (m) of a bar or U handle."""
+    bar_radius: tuple[float, float] = (0.009, 0.013)
+    u_radius: tuple[float, float] = (0.011, 0.015)
+    knob_radius: tuple[float, float] = (0.018, 0.026)
+
+
+BASE_HANDLES = HandleRanges()
+WIDE_HANDLES = HandleRanges(standoff=(0.012, 0.075), half=(0.04, 0.12), bar_radius=(0.006, 0.016),
+                            u_radius=(0.008, 0.016), knob_radius=(0.015, 0.03))
+"""The 'sample-wide' split's handles: a bar as close to its face as Playground's cabinet
+(1 cm) or further than the base's 6 cm, shorter and longer, thinner and thicker."""
 
 
 def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
@@ -20,24 +46,28 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
 
 
 def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y: float,
-               z: float, vertical: bool, rng: np.random.Generator, rgba, site: bool = True) -> dict:
+               z: float, vertical: bool, rng: np.random.Generator, rgba, site: bool = True,
+               ranges: HandleRanges = BASE_HANDLES) -> dict:
     """Add a handle on the face x = ``face_x`` (front towards -x) centred at (y, z),
     and the ``grasp`` site on ``body``. Returns the handle's parameters."""
     axis = np.array([0.0, 0.0, 1.0]) if vertical else np.array([0.0, 1.0, 0.0])
-    x_grip = face_x - STANDOFF
+    standoff = draw(rng, ranges.standoff)
+    if kind == "knob":
+        standoff = max(standoff, KNOB_MIN_STANDOFF)
+    x_grip = face_x - standoff
     centre = np.array([x_grip, y, z])
     if kind == "knob":
-        radius = float(rng.uniform(0.018, 0.026))
+        radius = draw(rng, ranges.knob_radius)
         b.geom(body, "handle", "cylinder", [0.008], rgba=rgba,
                fromto=[face_x, y, z, x_grip + 0.01, y, z])
         b.geom(body, "handle", "cylinder", [radius, 0.012], pos=centre, rgba=rgba,
                quat=frame_quat(np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])))
         params = dict(radius=radius, length=0.024)
     else:
-        half = float(rng.uniform(0.06, 0.10))
-        radius = float(rng.uniform(0.009, 0.013) if kind == "bar" else rng.uniform(0.011, 0.015))
+        half = draw(rng, ranges.half)
+        radius = draw(rng, ranges.bar_radius if kind == "bar" else ranges.u_radius)
         ends = [centre - 0.85 * half * axis, centre + 0.85 * half * axis]
-        post_kind, post_r = ("cylinder", 0.007) if kind == "bar" else ("capsule", radius)
+        post_kind, post_r = ("cylinder", min(0.007, radius)) if kind == "bar" else ("capsule", radius)
         for end in ends:
             b.geom(body, "handle", post_kind, [post_r], rgba=rgba,
                    fromto=[face_x, *end[1:], *end])
@@ -46,7 +76,11 @@ def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y
                fromto=[*(centre - half * axis), *(centre + half * axis)])
         params = dict(radius=radius, length=2 * half)
     finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
+    # A handle closer to its face than the pads are long is pinched near the pads' tips:
+    # the grasp site (the tool's target) stands off the face by PAD_CLEARANCE.
+    site_pos = centre.copy()
+    site_pos[0] = min(x_grip, face_x - PAD_CLEARANCE)
     if site:
-        body.add_site(name="grasp", pos=list(centre), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
+        body.add_site(name="grasp", pos=list(site_pos), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
                       size=[0.01, 0, 0], rgba=[0, 1, 0, 0.5], group=4)
-    return dict(handle_type=kind, handle_vertical=vertical, handle_pos=centre.tolist(), **params)
+    return dict(handle_type=kind, handle_vertical=vertical, handle_pos=centre.tolist(), standoff=standoff, **params)

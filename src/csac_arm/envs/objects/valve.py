@@ -3,27 +3,51 @@ horizontal axis that points away from the robot."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, instance_rng, random_color
+from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, instance_rng, random_color
 from .handles import frame_quat
 
 VALVE_TYPES = ("wheel", "lever")
 RIM_SEGMENTS = 16
 
 
-def make_valve(instance_id: int) -> ArticulatedObject:
-    rng = instance_rng("valve", instance_id)
+@dataclass(frozen=True)
+class ValveRanges:
+    """What a valve is drawn from (m, N m s/rad, N m, rad)."""
+
+    hub_h: tuple[float, float] = (0.26, 0.40)
+    wheel_radius: tuple[float, float] = (0.08, 0.13)
+    lever_radius: tuple[float, float] = (0.10, 0.15)
+    tube: tuple[float, float] = (0.008, 0.012)
+    damping: tuple[float, float] = (0.05, 0.4)
+    friction: tuple[float, float] = (0.1, 0.8)
+    turn: tuple[float, float] = (np.pi / 2, 2 * np.pi / 3)
+
+
+BASE_VALVES = ValveRanges()
+WIDE_VALVES = ValveRanges(hub_h=(0.20, 0.46), wheel_radius=(0.06, 0.16), lever_radius=(0.08, 0.18),
+                          tube=(0.006, 0.015), damping=(0.02, 0.8), friction=(0.05, 1.2),
+                          turn=(np.pi / 3, 3 * np.pi / 4))
+
+
+def make_valve(instance_id: int, wide: bool = False) -> ArticulatedObject:
+    """Valve ``instance_id``; ``wide``: drawn from ``WIDE_VALVES`` (its own stream and name)."""
+    stream = "valve-wide" if wide else "valve"
+    ranges, name = (WIDE_VALVES if wide else BASE_VALVES), f"{stream}-{instance_id}"
+    rng = instance_rng(stream, instance_id)
     kind = str(rng.choice(VALVE_TYPES))
-    hub_h = rng.uniform(0.26, 0.40)
-    radius = rng.uniform(0.08, 0.13) if kind == "wheel" else rng.uniform(0.10, 0.15)
-    tube = rng.uniform(0.008, 0.012)
+    hub_h = draw(rng, ranges.hub_h)
+    radius = draw(rng, ranges.wheel_radius if kind == "wheel" else ranges.lever_radius)
+    tube = draw(rng, ranges.tube)
     spokes = int(rng.integers(3, 6))
-    damping, friction = rng.uniform(0.05, 0.4), rng.uniform(0.1, 0.8)
-    turn = rng.uniform(np.pi / 2, 2 * np.pi / 3)  # rad; success past valve_success_fraction of it
+    damping, friction = draw(rng, ranges.damping), draw(rng, ranges.friction)
+    turn = draw(rng, ranges.turn)  # rad; success past valve_success_fraction of it
     base_rgba, wheel_rgba = random_color(rng, 0.3, 0.7), random_color(rng)
 
-    b = PartBuilder(f"valve-{instance_id}")
+    b = PartBuilder(name)
     root = b.spec.worldbody.add_body(name="root")
     pipe_x = 0.10
     b.geom(root, "fixlink", "box", [0.08, 0.08, 0.01], [pipe_x, 0, 0.01], base_rgba)
@@ -67,6 +91,6 @@ def make_valve(instance_id: int) -> ArticulatedObject:
     lo = np.radians(40) - grasp_phi
     params = dict(valve_type=kind, hub_height=hub_h, radius=radius, tube=tube, spokes=spokes,
                   damping=damping, friction=friction, turn=turn)
-    return ArticulatedObject(name=f"valve-{instance_id}", category="valve", spec=b.spec, joint="stem",
+    return ArticulatedObject(name=name, category="valve", spec=b.spec, joint="stem",
                              target=float(turn), relative_target=True, init_range=(lo, lo + np.radians(50)),
                              parts=b.parts, grasp_site="grasp", params=params)
