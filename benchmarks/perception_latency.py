@@ -7,10 +7,12 @@ What it measures
     one batched forward, mean softmax, normalised entropy), lifting to the tool frame,
     frame-consistent uncertainty-aware sampling (N_s = 32 per part, k_fc = 40), and the
     PointNet feature. torch uses 2 threads. Medians over the frames (after a warm-up),
-    then the total's median for several K.
+    then the total's median for several K. Several ``--backends`` (the segmenter's
+    encoder and decoder in ONNX Runtime or eager PyTorch) are timed frame by frame in
+    turn, so that their ratio is measured side by side.
 
 How to run
-    .venv/bin/python benchmarks/perception_latency.py [--frames 150] [--ks 1 2 5 10 20] [--json out.json]
+    .venv/bin/python benchmarks/perception_latency.py [--frames 150] [--ks 1 2 5 10 20] [--backends onnx torch] [--json out.json]
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from csac_arm.perception.lifting import from_world, lift, pixel_rays, to_world
 from csac_arm.perception.loading import load_segmenter
 from csac_arm.perception.pointnet import PointNet
 from csac_arm.perception.sampling import PartPointSampler
-from csac_arm.perception.uncertainty import UncertainSegmenter
+from csac_arm.perception.uncertainty import BACKENDS, UncertainSegmenter
 
 
 def collect_frames(n: int, seed: int = 0) -> list[dict]:
@@ -60,27 +62,33 @@ def collect_frames(n: int, seed: int = 0) -> list[dict]:
     return frames[:n]
 
 
-def run(frames, k: int, warmup: int = 10, precision: str = "fp32") -> dict[str, list[float]]:
-    seg = UncertainSegmenter(load_segmenter(), k=k, n_aug=min(2, k), precision=precision)
+STAGES = ("segment+uncertainty", "lift", "sample", "pointnet", "total")
+
+
+def run(frames, k: int, backends=("onnx",), warmup: int = 10, precision: str = "fp32") -> dict[str, dict]:
+    """Per backend, the per-stage times (ms) of each frame after the warm-up."""
+    model = load_segmenter()
+    segs = {b: UncertainSegmenter(model, k=k, n_aug=min(2, k), precision=precision, backend=b) for b in backends}
     net = PointNet(9).eval()
     sampler = PartPointSampler(seed=0)
     rays = pixel_rays(frames[0]["k"], 144, 256)
-    times = {s: [] for s in ("segment+uncertainty", "lift", "sample", "pointnet", "total")}
+    times = {b: {s: [] for s in STAGES} for b in backends}
     for i, f in enumerate(frames):
-        t0 = time.perf_counter()
-        labels, unc, _ = seg(f["rgb"], f["depth"])
-        t1 = time.perf_counter()
-        world = to_world(lift(f["depth"], None, rays), *f["cam"])
-        tool = from_world(world, *f["tcp"])
-        t2 = time.perf_counter()
-        feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
-        t3 = time.perf_counter()
-        with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
-            net(torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
-        t4 = time.perf_counter()
-        if i >= warmup:
-            for s, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)):
-                times[s].append(1000 * dt)
+        for b, seg in segs.items():  # in turn on each frame: a side-by-side ratio on a noisy machine
+            t0 = time.perf_counter()
+            labels, unc, _ = seg(f["rgb"], f["depth"])
+            t1 = time.perf_counter()
+            world = to_world(lift(f["depth"], None, rays), *f["cam"])
+            tool = from_world(world, *f["tcp"])
+            t2 = time.perf_counter()
+            feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
+            t3 = time.perf_counter()
+            with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
+                net(torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
+            t4 = time.perf_counter()
+            if i >= warmup:
+                for s, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)):
+                    times[b][s].append(1000 * dt)
     return times
 
 
@@ -91,24 +99,28 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--precision", choices=("fp32", "bf16"), default="fp32",
                     help="bf16: segmenter and PointNet under bfloat16 autocast")
+    ap.add_argument("--backends", nargs="+", choices=BACKENDS, default=["onnx"],
+                    help="segmenter backends, timed in turn on each frame (bf16 runs on torch)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     frames = collect_frames(args.frames)
     result = dict(machine=f"{platform.processor() or platform.machine()}, torch threads {args.threads}",
-                  precision=args.precision,
-                  frames=len(frames), by_k={})
+                  precision=args.precision, backends=args.backends, frames=len(frames), by_k={})
     main_k = 10 if 10 in args.ks else args.ks[0]
     for k in args.ks:
-        t = run(frames, k, precision=args.precision)
-        result["by_k"][k] = {s: dict(median=statistics.median(v), p90=float(np.percentile(v, 90)))
-                             for s, v in t.items()}
-    print(f"perception latency per frame ({args.precision}), K = {main_k} (median / p90 ms over {len(frames) - 10} frames)")
-    for s, v in result["by_k"][main_k].items():
-        print(f"  {s:20s} {v['median']:7.2f} / {v['p90']:7.2f}")
-    print("\n| K | total median (ms) | segment+uncertainty median (ms) |\n|---|---|---|")
+        t = run(frames, k, backends=args.backends, precision=args.precision)
+        result["by_k"][k] = {b: {s: dict(median=statistics.median(v), p90=float(np.percentile(v, 90)))
+                                 for s, v in tb.items()} for b, tb in t.items()}
+    for b in args.backends:
+        print(f"perception latency per frame ({args.precision}, {b}), K = {main_k} "
+              f"(median / p90 ms over {len(frames) - 10} frames)")
+        for s, v in result["by_k"][main_k][b].items():
+            print(f"  {s:20s} {v['median']:7.2f} / {v['p90']:7.2f}")
+    print("\n| K | backend | total median (ms) | segment+uncertainty median (ms) |\n|---|---|---|---|")
     for k, v in result["by_k"].items():
-        print(f"| {k} | {v['total']['median']:.2f} | {v['segment+uncertainty']['median']:.2f} |")
+        for b, vb in v.items():
+            print(f"| {k} | {b} | {vb['total']['median']:.2f} | {vb['segment+uncertainty']['median']:.2f} |")
     if args.json:
         atomic_write_json(args.json, result)
     return 0

@@ -67,6 +67,25 @@ def test_uncertain_segmenter_outputs():
         seg(rgb[..., :2])
 
 
+def test_onnx_backend_gives_the_eager_segmenters_output():
+    # The default backend runs the encoder and decoder in ONNX Runtime (issue 11's latency);
+    # the K passes' augmentations and dropout masks are the same draws, so both backends
+    # give the same labels and uncertainty up to float rounding.
+    torch.manual_seed(0)
+    model = PartSegmenter(SegmenterConfig(width=0.35, decoder_channels=16))
+    fast, eager = (UncertainSegmenter(model, k=10, n_aug=2, seed=3, backend=b) for b in ("onnx", "torch"))
+    assert (fast.backend, eager.backend) == ("onnx", "torch")
+    rng = np.random.default_rng(1)
+    for _ in range(2):
+        rgb = rng.integers(0, 255, (144, 256, 3), dtype=np.uint8)
+        (la, ua, pa), (lb, ub, pb) = fast(rgb), eager(rgb)
+        assert np.abs(pa - pb).max() < 1e-4 and np.abs(ua - ub).max() < 1e-4
+        assert (la == lb).mean() > 0.999
+    assert not model.training  # the export leaves the batch norms in eval mode
+    with pytest.raises(ValueError, match="backend"):
+        UncertainSegmenter(model, backend="tensorrt")
+
+
 def test_frame_consistency_favours_points_near_queue():
     queue = np.zeros((4, 3))
     pts = np.array([[0.0, 0, 0.01], [0.0, 0, 0.1], [0.5, 0, 0]])

@@ -126,9 +126,13 @@ class PartPointSampler:
 
 def queue_distances(points: np.ndarray, queue: np.ndarray) -> np.ndarray:
     """d (M,) of Eq. 11: distance of each point (M, 3) to its nearest queue point (Q, 3)."""
-    # ||p - q||^2 = ||p||^2 + ||q||^2 - 2 p.q: one (M, Q) matrix product, no (M, Q, 3) temporary
-    d2 = (points**2).sum(1)[:, None] + (queue**2).sum(1)[None, :] - 2.0 * points @ queue.T
-    return np.sqrt(np.maximum(d2.min(axis=1), 0.0))
+    # ||p - q||^2 = ||p||^2 + (||q||^2 - 2 p.q): one matrix product and no (M, Q, 3)
+    # temporary; laid out (Q, M) so that the min runs over rows, several times faster
+    # than a min over the short last axis of (M, Q)
+    g = queue @ points.T
+    g *= -2.0
+    g += (queue**2).sum(1)[:, None]
+    return np.sqrt(np.maximum(g.min(axis=0) + (points**2).sum(1), 0.0))
 
 
 def frame_consistency_weights(points: np.ndarray, queue: np.ndarray, k_fc: float) -> np.ndarray:

@@ -119,17 +119,18 @@ class PartSegmenter(nn.Module):
             y = self.fuse[i](self.dropout(y))
         return y
 
-    def classify(self, y: torch.Tensor, mc_generator: torch.Generator | None = None) -> torch.Tensor:
+    def classify(self, y: torch.Tensor, keep: torch.Tensor | None = None,
+                 flip: torch.Tensor | None = None) -> torch.Tensor:
         """Decoder features -> logits (B, num_classes, h, w) at the network's input resolution;
-        with ``mc_generator`` a Monte Carlo dropout mask (channel-wise, as dropout2d) is drawn
-        from it at the classifier's input, even in eval mode."""
-        if mc_generator is None:
-            y = self.dropout(y)
-        else:
-            p = self.cfg.dropout
-            keep = torch.rand(y.shape[0], y.shape[1], 1, 1, generator=mc_generator) >= p
-            y = y * keep.to(y.device, y.dtype) / (1.0 - p)
-        return F.interpolate(self.head(y), scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
+        ``keep`` (B, d, 1, 1; 0 or 1/(1-p)): a given Monte Carlo dropout mask (channel-wise,
+        as dropout2d) at the classifier's input instead of the module's dropout (which eval
+        mode turns off); ``flip`` (B,) bool: mirror these rows' logits (undoing a flipped
+        input), before the upsampling, which commutes with it exactly."""
+        y = self.dropout(y) if keep is None else y * keep.to(y.dtype)
+        logits = self.head(y)
+        if flip is not None:
+            logits = torch.where(flip[:, None, None, None], logits.flip(-1), logits)
+        return F.interpolate(logits, scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
 
     def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:
         """Encoder features -> logits (B, num_classes, h, w) at the network's input resolution."""

@@ -28,17 +28,76 @@ def normalised_entropy(probs: torch.Tensor, dim: int = 0, eps: float = 1e-12) ->
     return (h / math.log(c)).clamp(0.0, 1.0)
 
 
+BACKENDS = ("onnx", "torch")
+"""How the encoder and decoder run: 'onnx' (their graph exported once and run by ONNX
+Runtime, several times faster than eager PyTorch on these CPUs) or 'torch' (eager; the
+only one under bfloat16 or off the CPU). The classifier's K dropout passes, the softmax
+and the upsampling stay in PyTorch (ONNX Runtime's resize was slower than PyTorch's)."""
+
+
+def mean_probs(model: PartSegmenter, trunk: torch.Tensor, index: torch.Tensor, keep: torch.Tensor,
+               flip: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """The K passes (Eq. 7) from the decoder features ``trunk`` (n_aug, d, h/2, w/2) of the
+    augmented inputs: pass k reads input ``index[k]`` with the channel dropout mask
+    ``keep[k]`` (K, d, 1, 1; 0 or 1/(1-p)) at the classifier's input and un-flips its logits
+    if ``flip[k]``; returns the mean softmax (1, C, H, W) upsampled to ``size``."""
+    logits = model.classify(trunk[index], keep, flip).float()
+    probs = F.softmax(logits, dim=1).mean(dim=0, keepdim=True)
+    return F.interpolate(probs, size=size, mode="bilinear", align_corners=False)
+
+
+class _Trunk(torch.nn.Module):
+    """Encoder and decoder up to the classifier, as a module for the ONNX export."""
+
+    def __init__(self, model: PartSegmenter):
+        super().__init__()
+        self.model = model
+
+    def forward(self, xs):
+        return self.model.decode_trunk(self.model.encode(xs))
+
+
+class OnnxTrunk:
+    """A segmenter's encoder and decoder exported to ONNX (in memory, about 2 s once per
+    process) and run by ONNX Runtime with the process's torch thread count."""
+
+    def __init__(self, model: PartSegmenter, example: torch.Tensor):
+        import io
+        import warnings
+
+        import onnxruntime as ort
+
+        # The exporter restores the exported module's mode when done: a fresh wrapper is in
+        # training mode, and restoring it would leave the segmenter's batch norms training.
+        buf = io.BytesIO()
+        with warnings.catch_warnings():  # the TorchScript exporter's deprecation notice
+            warnings.simplefilter("ignore")
+            torch.onnx.export(_Trunk(model).eval(), (example,), buf, opset_version=17, dynamo=False, input_names=["xs"],
+                              output_names=["trunk"], dynamic_axes={"xs": {0: "n"}, "trunk": {0: "n"}})
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads, opts.inter_op_num_threads = torch.get_num_threads(), 1
+        self.session = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
+
+    def __call__(self, xs: torch.Tensor) -> torch.Tensor:
+        return torch.from_numpy(self.session.run(None, {"xs": xs.numpy()})[0])
+
+
 class UncertainSegmenter:
     """Segmenter plus K-pass uncertainty. ``__call__(rgb, depth)`` on one frame returns
     (labels (H, W) int64, uncertainty (H, W) float in [0, 1], mean probs (C, H, W))."""
 
     def __init__(self, model: PartSegmenter, k: int = 10, n_aug: int = 2, jitter: float = 0.1, seed: int = 0,
-                 precision: str = "fp32"):
+                 precision: str = "fp32", backend: str = "onnx"):
         if k < 1 or n_aug < 1 or n_aug > k:
             raise ValueError(f"need 1 <= n_aug <= k, got k={k}, n_aug={n_aug}")
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown segmenter backend {backend!r}; known: {BACKENDS}")
         self.model, self.k, self.n_aug, self.jitter = model.eval(), k, n_aug, jitter
         # 'bf16': the network under bfloat16 autocast; softmax, mean and entropy in float32.
         self.precision = resolve_precision(precision, str(next(model.parameters()).device))
+        on_cpu = next(model.parameters()).device.type == "cpu"
+        self.backend = "onnx" if backend == "onnx" and self.precision == "fp32" and on_cpu else "torch"
+        self._onnx: OnnxTrunk | None = None
         self.gen = torch.Generator().manual_seed(seed)
 
     def reseed(self, seed: int) -> None:
@@ -66,15 +125,17 @@ class UncertainSegmenter:
         xs, flips = self.augment(x)
         reps = [self.k // self.n_aug + (1 if i < self.k % self.n_aug else 0) for i in range(self.n_aug)]
         index = torch.repeat_interleave(torch.arange(self.n_aug), torch.tensor(reps))
+        # one dropout mask per pass (channel-wise, as dropout2d), drawn from this object's generator
+        p = self.model.cfg.dropout
+        keep = (torch.rand(self.k, self.model.cfg.decoder_channels, 1, 1, generator=self.gen) >= p).float() / (1 - p)
+        if self.backend == "onnx":
+            if self._onnx is None:
+                self._onnx = OnnxTrunk(self.model, xs)
+            trunk = self._onnx(xs)
         with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
-            trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
-            # (K, C, h, w): one dropout mask per pass, drawn from this object's generator
-            logits = self.model.classify(trunk[index], mc_generator=self.gen)
-        logits = logits.float()
-        pass_flip = flips[index]
-        logits[pass_flip] = logits[pass_flip].flip(-1)  # undo the flip on the output
-        probs = F.softmax(logits, dim=1).mean(dim=0, keepdim=True)
-        return F.interpolate(probs, size=x.shape[-2:], mode="bilinear", align_corners=False)[0]
+            if self.backend == "torch":
+                trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
+            return mean_probs(self.model, trunk, index, keep, flips[index], tuple(x.shape[-2:]))[0]
 
     def __call__(self, rgb: np.ndarray, depth: np.ndarray | None = None):
         if rgb.ndim != 3 or rgb.shape[-1] != 3:
