@@ -69,12 +69,14 @@ def run(frames, k: int, backends=("onnx",), warmup: int = 10, precision: str = "
     """Per backend, the per-stage times (ms) of each frame after the warm-up."""
     model = load_segmenter()
     segs = {b: UncertainSegmenter(model, k=k, n_aug=min(2, k), precision=precision, backend=b) for b in backends}
+    segs = {seg.backend: seg for seg in segs.values()}  # bf16 runs on torch whatever was asked
+    samplers = {b: PartPointSampler(seed=0) for b in segs}  # each its own frame-consistency queue
     net = PointNet(9).eval()
-    sampler = PartPointSampler(seed=0)
     rays = pixel_rays(frames[0]["k"], 144, 256)
-    times = {b: {s: [] for s in STAGES} for b in backends}
+    times = {b: {s: [] for s in STAGES} for b in segs}
     for i, f in enumerate(frames):
         for b, seg in segs.items():  # in turn on each frame: a side-by-side ratio on a noisy machine
+            sampler = samplers[b]
             t0 = time.perf_counter()
             labels, unc, _ = seg(f["rgb"], f["depth"])
             t1 = time.perf_counter()
@@ -112,7 +114,7 @@ def main() -> int:
         t = run(frames, k, backends=args.backends, precision=args.precision)
         result["by_k"][k] = {b: {s: dict(median=statistics.median(v), p90=float(np.percentile(v, 90)))
                                  for s, v in tb.items()} for b, tb in t.items()}
-    for b in args.backends:
+    for b in result["by_k"][main_k]:
         print(f"perception latency per frame ({args.precision}, {b}), K = {main_k} "
               f"(median / p90 ms over {len(frames) - 10} frames)")
         for s, v in result["by_k"][main_k][b].items():

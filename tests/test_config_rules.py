@@ -87,5 +87,7 @@ def test_validation_follows_the_training_distribution():
     assert TrainConfig(train_split="sample").val_split == "sample"
     assert TrainConfig(train_split="sample-wide").val_split == "sample-wide"
     TrainConfig(train_split="sample-wide", eval_split="sample-wide", keep_best=True, eval_every=10)
+    with pytest.raises(ValueError, match="eval_split 'sample-wide'"):  # selection on the other distribution
+        TrainConfig(train_split="sample-wide", eval_split="sample", keep_best=True, eval_every=10)
     with pytest.raises(ValueError, match="train_split"):
         TrainConfig(train_split="test")

@@ -32,7 +32,7 @@ def test_oracle_in_ee_delta_mode(task):
 @pytest.mark.parametrize("task", ["open-door", "open-drawer"])
 def test_oracle_solves_the_wide_objects(task):
     # The wide split (handles 1.2-7.5 cm off their face, other proportions and damping)
-    # stays solvable: measured 90 % (door, 40 episodes) and 93 % (drawer, 30) at seed 50000.
+    # stays solvable: measured 88 % (door) and 95 % (drawer), 40 episodes each from seed 50000.
     env = make_env(task, split="sample-wide")
     results = [run_episode(env, ScriptedOracle(), seed=300 + s) for s in range(5)]
     assert all(r.object.split("-")[1] == "wide" for r in results)

@@ -126,10 +126,10 @@ class PartSegmenter(nn.Module):
         as dropout2d) at the classifier's input instead of the module's dropout (which eval
         mode turns off); ``flip`` (B,) bool: mirror these rows' logits (undoing a flipped
         input), before the upsampling, which commutes with it exactly."""
-        y = self.dropout(y) if keep is None else y * keep.to(y.dtype)
+        y = self.dropout(y) if keep is None else y * keep.to(y)
         logits = self.head(y)
         if flip is not None:
-            logits = torch.where(flip[:, None, None, None], logits.flip(-1), logits)
+            logits = torch.where(flip.to(y.device)[:, None, None, None], logits.flip(-1), logits)
         return F.interpolate(logits, scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
 
     def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:

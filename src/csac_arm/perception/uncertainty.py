@@ -58,8 +58,10 @@ class _Trunk(torch.nn.Module):
 
 
 class OnnxTrunk:
-    """A segmenter's encoder and decoder exported to ONNX (in memory, about 2 s once per
-    process) and run by ONNX Runtime with the process's torch thread count."""
+    """A segmenter's encoder and decoder exported to ONNX (in memory, about 2 s, at the
+    segmenter's first frame) and run by ONNX Runtime with the process's torch thread count.
+    The session holds the weights of that moment: a segmenter whose weights change later
+    (training) must use the 'torch' backend."""
 
     def __init__(self, model: PartSegmenter, example: torch.Tensor):
         import io
@@ -73,9 +75,13 @@ class OnnxTrunk:
         with warnings.catch_warnings():  # the TorchScript exporter's deprecation notice
             warnings.simplefilter("ignore")
             torch.onnx.export(_Trunk(model).eval(), (example,), buf, opset_version=17, dynamo=False, input_names=["xs"],
-                              output_names=["trunk"], dynamic_axes={"xs": {0: "n"}, "trunk": {0: "n"}})
+                              output_names=["trunk"], dynamic_axes={"xs": {0: "n", 2: "h", 3: "w"},
+                                                                    "trunk": {0: "n", 2: "h2", 3: "w2"}})
         opts = ort.SessionOptions()
         opts.intra_op_num_threads, opts.inter_op_num_threads = torch.get_num_threads(), 1
+        # ONNX Runtime's workers spin between calls by default: on two cores they would take
+        # the simulator's and the learner's time
+        opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         self.session = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
 
     def __call__(self, xs: torch.Tensor) -> torch.Tensor:

@@ -310,6 +310,10 @@ class TrainConfig:
                              "or 'sample-wide' "
                              f"(validation episodes, not the test ids) and eval_every > 0, got {self.eval_split!r}, "
                              f"{self.eval_every}")
+        if self.keep_best and self.eval_split != self.val_split:
+            raise ValueError(f"keep_best selects on the periodic evaluations, so they must be on the run's validation "
+                             f"objects: eval_split {self.eval_split!r} with train_split {self.train_split!r} needs "
+                             f"eval_split {self.val_split!r}")
         if (self.bc_steps or self.critic_warmup) and not self.demos:
             raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
         # Derived fields (frozen dataclass: set once, here).

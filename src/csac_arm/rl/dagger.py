@@ -136,7 +136,7 @@ def run_dagger(cfg: DaggerConfig, out: str | Path, progress: bool = True) -> dic
     tc = cfg.train
     seed_everything(tc.seed)
     rng = np.random.default_rng(tc.seed)
-    env, val_env = make_env_for(tc, tc.train_split), make_env_for(tc, "sample")
+    env, val_env = make_env_for(tc, tc.train_split), make_env_for(tc, tc.val_split)
     adapt = ObsAdapter(env.observation_space)
     if adapt.points_shape is not None:
         raise ValueError("DAgger here trains flat-observation students: obs 'state' or a '-frozen' kind")

@@ -152,7 +152,7 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
                             point_centroids=cfg.centroids)
     sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, seed=cfg.seed, keep_best=False, demos=None,
                  bc_steps=0, critic_warmup=0, init_policy=None, agent=student_agent)
-    env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, "sample")
+    env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, sc.val_split)
     adapt = ObsAdapter(env.observation_space)
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)
     opt = torch.optim.Adam(list(agent.actor.parameters()) + list(agent.encoder.parameters()), lr=cfg.lr)

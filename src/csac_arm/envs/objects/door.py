@@ -76,7 +76,7 @@ def make_door(instance_id: int, wide: bool = False) -> ArticulatedObject:
            mass=2.0)
     handle = add_handle(b, door, kind, face_x=-WALL / 2, y=-s * (width - edge),
                         z=max(z0 + h_frac * height, ranges.min_handle_z), vertical=vertical, rng=rng, rgba=handle_rgba,
-                        ranges=ranges.handles)
+                        ranges=ranges.handles, z_bounds=(z0, z1))
     params = dict(width=width, height=height, depth=depth, plinth=plinth, hinge=hinge,
                   damping=damping, friction=friction, **handle)
     return ArticulatedObject(name=name, category="door", spec=b.spec, joint="hinge",

@@ -47,25 +47,30 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
 
 def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y: float,
                z: float, vertical: bool, rng: np.random.Generator, rgba, site: bool = True,
-               ranges: HandleRanges = BASE_HANDLES) -> dict:
+               ranges: HandleRanges = BASE_HANDLES, z_bounds: tuple[float, float] | None = None) -> dict:
     """Add a handle on the face x = ``face_x`` (front towards -x) centred at (y, z),
-    and the ``grasp`` site on ``body``. Returns the handle's parameters."""
+    and the ``grasp`` site on ``body``; ``z_bounds``: the face's bottom and top, which a
+    vertical bar or U handle stays 1 cm inside. Returns the handle's parameters."""
     axis = np.array([0.0, 0.0, 1.0]) if vertical else np.array([0.0, 1.0, 0.0])
     standoff = draw(rng, ranges.standoff)
     if kind == "knob":
         standoff = max(standoff, KNOB_MIN_STANDOFF)
+        radius = draw(rng, ranges.knob_radius)
+    else:
+        half = draw(rng, ranges.half)
+        radius = draw(rng, ranges.bar_radius if kind == "bar" else ranges.u_radius)
+        standoff = max(standoff, radius + 0.004)  # the grasped section clears its face
+        if vertical and z_bounds is not None:  # neither bounds binds for the base ranges
+            z = float(np.clip(z, z_bounds[0] + half + 0.01, z_bounds[1] - half - 0.01))
     x_grip = face_x - standoff
     centre = np.array([x_grip, y, z])
     if kind == "knob":
-        radius = draw(rng, ranges.knob_radius)
         b.geom(body, "handle", "cylinder", [0.008], rgba=rgba,
                fromto=[face_x, y, z, x_grip + 0.01, y, z])
         b.geom(body, "handle", "cylinder", [radius, 0.012], pos=centre, rgba=rgba,
                quat=frame_quat(np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])))
         params = dict(radius=radius, length=0.024)
     else:
-        half = draw(rng, ranges.half)
-        radius = draw(rng, ranges.bar_radius if kind == "bar" else ranges.u_radius)
         ends = [centre - 0.85 * half * axis, centre + 0.85 * half * axis]
         post_kind, post_r = ("cylinder", min(0.007, radius)) if kind == "bar" else ("capsule", radius)
         for end in ends:
