@@ -8,7 +8,8 @@ What it measures
     with net_arch [256, 256] and 2 critics, its replay buffer filled with random data.
     csac_arm's in float32 eager (the old path), under bfloat16 autocast, and bfloat16 with
     torch.compile (AgentConfig precision='bf16', compile=True: the default of long runs on
-    a CPU with AMX/AVX-512 bf16). Both on CPU with the same torch thread count, alternating in rounds so that machine
+    a CPU with AMX/AVX-512 bf16), with fused Adam (the default) and with the foreach
+    Adam it replaced. Both on CPU with the same torch thread count, alternating in rounds so that machine
     noise hits both alike; the median per update and the ratio are reported.
 
 How to run
@@ -34,9 +35,14 @@ from csac_arm.rl.buffer import ReplayBuffer
 OBS, ACT, BATCH = 142, 8, 256
 
 
-def make_csac(method: str = "csac", precision: str = "fp32", compile: bool = False):
+def make_csac(method: str = "csac", precision: str = "fp32", compile: bool = False, adam: str = "fused"):
     rng = np.random.default_rng(0)
     agent = Agent(OBS, ACT, AgentConfig(method=method, precision=precision, compile=compile))
+    if adam == "foreach":  # the optimiser before fused Adam, for the side-by-side ratio
+        for name in ("critic_opt", "actor_opt", "alpha_opt"):
+            opt = getattr(agent, name)
+            setattr(agent, name, torch.optim.Adam(opt.param_groups[0]["params"], lr=opt.param_groups[0]["lr"],
+                                                  foreach=True))
     buf = ReplayBuffer(10_000, OBS, ACT)
     for _ in range(10_000):
         buf.add((rng.normal(size=OBS), None, None), rng.uniform(-1, 1, ACT), rng.normal(), abs(rng.normal()) * 0.05,
@@ -83,6 +89,7 @@ def main() -> int:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     fns = {"csac fp32 eager": make_csac("csac"), "csac bf16 eager": make_csac("csac", "bf16"),
+           "csac bf16 compiled, foreach adam": make_csac("csac", "bf16", True, adam="foreach"),
            "csac bf16 compiled": make_csac("csac", "bf16", True), "sac bf16 compiled": make_csac("sac", "bf16", True),
            "sb3 sac": make_sb3()}
     for fn in fns.values():  # warm-up (and compile)
