@@ -87,7 +87,7 @@ def make_drawer(instance_id: int, wide: bool = False) -> ArticulatedObject:
         b.geom(body, "door", "box", [0.005, inner_w / 2, box_h / 2 * 0.8], [box_d - 0.005, 0, -box_h * 0.1],
                front_rgba, mass=0.3)
         # every drawer gets a handle of the same style; only the target's has the grasp site
-        room = max(hw - WALL - 0.13, 0.0)  # a 12 cm bar (plus a margin) stays on the front
+        room = max(hw - WALL - 0.13, 0.0)  # a bar of half length up to 12 cm (plus 1 cm) stays on the front
         h = add_handle(b, body, kind, face_x=-0.02, y=offset * room, z=0.0, vertical=False, rng=rng,
                        rgba=handle_rgba, site=k == target_index, ranges=ranges.handles)
         handle = h if k == target_index else handle
