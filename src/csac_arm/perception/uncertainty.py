@@ -30,7 +30,7 @@ def normalised_entropy(probs: torch.Tensor, dim: int = 0, eps: float = 1e-12) ->
 
 BACKENDS = ("onnx", "torch")
 """How the encoder and decoder run: 'onnx' (their graph exported once and run by ONNX
-Runtime, several times faster than eager PyTorch on these CPUs) or 'torch' (eager; the
+Runtime: the segmentation stage 7.6 against 12.7 ms at K = 10 here, BENCHMARKS.md) or 'torch' (eager; the
 only one under bfloat16 or off the CPU). The classifier's K dropout passes, the softmax
 and the upsampling stay in PyTorch (ONNX Runtime's resize was slower than PyTorch's)."""
 
