@@ -110,6 +110,10 @@ class PartSegmenter(nn.Module):
                 feats.append(h)
         return feats + [h]
 
+    def trunk(self, x: torch.Tensor) -> torch.Tensor:
+        """x: (B, C, H, W) -> decoder features (B, d, h/2, w/2), before the classifier."""
+        return self.decode_trunk(self.encode(x))
+
     def decode_trunk(self, feats: list[torch.Tensor]) -> torch.Tensor:
         """Encoder features -> decoder features (B, d, h/2, w/2), before the classifier."""
         y = self.bottom(feats[3])

@@ -54,7 +54,7 @@ class _Trunk(torch.nn.Module):
         self.model = model
 
     def forward(self, xs):
-        return self.model.decode_trunk(self.model.encode(xs))
+        return self.model.trunk(xs)
 
 
 class OnnxTrunk:
@@ -140,7 +140,7 @@ class UncertainSegmenter:
             trunk = self._onnx(xs)
         with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
             if self.backend == "torch":
-                trunk = self.model.decode_trunk(self.model.encode(xs))  # (n_aug, d, h/2, w/2)
+                trunk = self.model.trunk(xs)  # (n_aug, d, h/2, w/2)
             return mean_probs(self.model, trunk, index, keep, flips[index], tuple(x.shape[-2:]))[0]
 
     def __call__(self, rgb: np.ndarray, depth: np.ndarray | None = None):

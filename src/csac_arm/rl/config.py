@@ -34,8 +34,6 @@ VALIDATION_SEED = 50_000
 a held-out test id). Models are selected on these, never on the test episodes reported."""
 TRAIN_SPLITS = ("train", "sample", "sample-wide")
 """Object splits a run may train on (never the held-out 'test')."""
-VALIDATION_SPLITS = ("sample", "sample-wide")
-"""Object splits of validation episodes (fresh ids, never a test id)."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
 """The paper's theta schedule (Section 5.4): (env step, per-step budget) pairs."""
@@ -260,8 +258,8 @@ class TrainConfig:
     keep_best: bool = False
     """Also keep the policy of the best periodic evaluation (highest success, then lowest
     energy) as best.pt in the run folder (a policy file: ``csac-arm evaluate --checkpoint``,
-    ``ship_policies``). Model selection, so it needs validation episodes: eval_split 'sample'
-    or 'sample-wide' (never the held-out test ids), and eval_every > 0."""
+    ``ship_policies``). Model selection, so it needs validation episodes: eval_split the run's
+    ``val_split`` (never the held-out test ids), and eval_every > 0."""
     objects: tuple[str, ...] = ()
     """Custom object files (JSON, README "Bring your own object"): the run trains and
     evaluates on these instead of the procedural objects of the splits."""
@@ -305,15 +303,10 @@ class TrainConfig:
         if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
             raise ValueError(f"need 0 <= demo_fraction < 1, bc_steps >= 0 and critic_warmup >= 0, got "
                              f"{self.demo_fraction}, {self.bc_steps}, {self.critic_warmup}")
-        if self.keep_best and (self.eval_split not in VALIDATION_SPLITS or self.eval_every <= 0):
-            raise ValueError("keep_best selects a model on the periodic evaluations: it needs eval_split 'sample' "
-                             "or 'sample-wide' "
-                             f"(validation episodes, not the test ids) and eval_every > 0, got {self.eval_split!r}, "
-                             f"{self.eval_every}")
-        if self.keep_best and self.eval_split != self.val_split:
-            raise ValueError(f"keep_best selects on the periodic evaluations, so they must be on the run's validation "
-                             f"objects: eval_split {self.eval_split!r} with train_split {self.train_split!r} needs "
-                             f"eval_split {self.val_split!r}")
+        if self.keep_best and (self.eval_split != self.val_split or self.eval_every <= 0):
+            raise ValueError(f"keep_best selects a model on the periodic evaluations: it needs them on the run's "
+                             f"validation objects, eval_split {self.val_split!r} for train_split {self.train_split!r} "
+                             f"(never the test ids), and eval_every > 0, got {self.eval_split!r}, {self.eval_every}")
         if (self.bc_steps or self.critic_warmup) and not self.demos:
             raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
         # Derived fields (frozen dataclass: set once, here).

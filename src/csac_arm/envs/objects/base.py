@@ -79,6 +79,13 @@ def instance_rng(category: str, instance_id: int) -> np.random.Generator:
     return np.random.default_rng([zlib.crc32(category.encode()), int(instance_id)])
 
 
+def object_stream(category: str, instance_id: int, wide: bool) -> tuple[str, np.random.Generator]:
+    """The name and generator of one object: the base stream ``<category>-<id>``, or for
+    the wide ranges a stream of its own, ``<category>-wide-<id>``."""
+    stream = f"{category}-wide" if wide else category
+    return f"{stream}-{instance_id}", instance_rng(stream, instance_id)
+
+
 class PartBuilder:
     """Adds named geoms to bodies of an object spec and records their part class."""
 

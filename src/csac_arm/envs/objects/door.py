@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, instance_rng, random_color
+from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
 from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle
 
 WALL = 0.018  # carcass wall and door thickness (m)
@@ -40,9 +40,8 @@ WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.
 
 def make_door(instance_id: int, wide: bool = False) -> ArticulatedObject:
     """Cabinet ``instance_id``; ``wide``: drawn from ``WIDE_DOORS`` (its own stream and name)."""
-    stream = "door-wide" if wide else "door"
-    ranges, name = (WIDE_DOORS if wide else BASE_DOORS), f"{stream}-{instance_id}"
-    rng = instance_rng(stream, instance_id)
+    ranges = WIDE_DOORS if wide else BASE_DOORS
+    name, rng = object_stream("door", instance_id, wide)
     width, height, depth = draw(rng, ranges.width), draw(rng, ranges.height), draw(rng, ranges.depth)
     plinth = draw(rng, ranges.plinth)
     hinge = str(rng.choice(["left", "right"]))  # as seen from the robot (left is +y)

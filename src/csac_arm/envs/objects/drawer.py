@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, draw, instance_rng, random_color
+from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, draw, object_stream, random_color
 from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle
 
 WALL = 0.015  # carcass wall thickness (m)
@@ -38,9 +38,8 @@ WIDE_DRAWERS = DrawerRanges(width=(0.30, 0.70), depth=(0.28, 0.46), slot=(0.11, 
 
 def make_drawer(instance_id: int, wide: bool = False) -> ArticulatedObject:
     """Cabinet ``instance_id``; ``wide``: drawn from ``WIDE_DRAWERS`` (its own stream and name)."""
-    stream = "drawer-wide" if wide else "drawer"
-    ranges, name = (WIDE_DRAWERS if wide else BASE_DRAWERS), f"{stream}-{instance_id}"
-    rng = instance_rng(stream, instance_id)
+    ranges = WIDE_DRAWERS if wide else BASE_DRAWERS
+    name, rng = object_stream("drawer", instance_id, wide)
     n = int(rng.integers(1, 4))
     width, depth = draw(rng, ranges.width), draw(rng, ranges.depth)
     slot = draw(rng, ranges.slot)  # height of one drawer opening

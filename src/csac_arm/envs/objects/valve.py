@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, instance_rng, random_color
+from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
 from .handles import frame_quat
 
 VALVE_TYPES = ("wheel", "lever")
@@ -35,9 +35,8 @@ WIDE_VALVES = ValveRanges(hub_h=(0.20, 0.46), wheel_radius=(0.06, 0.16), lever_r
 
 def make_valve(instance_id: int, wide: bool = False) -> ArticulatedObject:
     """Valve ``instance_id``; ``wide``: drawn from ``WIDE_VALVES`` (its own stream and name)."""
-    stream = "valve-wide" if wide else "valve"
-    ranges, name = (WIDE_VALVES if wide else BASE_VALVES), f"{stream}-{instance_id}"
-    rng = instance_rng(stream, instance_id)
+    ranges = WIDE_VALVES if wide else BASE_VALVES
+    name, rng = object_stream("valve", instance_id, wide)
     kind = str(rng.choice(VALVE_TYPES))
     hub_h = draw(rng, ranges.hub_h)
     radius = draw(rng, ranges.wheel_radius if kind == "wheel" else ranges.lever_radius)
