@@ -309,3 +309,24 @@ def test_learned_masks_follow_the_episode_seed_not_the_process_history():
     step2, *_ = env.step(np.zeros(8, np.float32))
     np.testing.assert_array_equal(first["points"], again["points"])
     np.testing.assert_array_equal(step1["points"], step2["points"])
+
+
+def test_k_passes_in_one_product_equal_the_classifier_per_pass():
+    # mean_probs folds each pass's dropout mask into the 1x1 classifier's weight (issue 11's
+    # latency); it must give what model.classify gives pass by pass on gathered features.
+    import torch.nn.functional as F
+
+    from csac_arm.perception.uncertainty import mean_probs
+
+    torch.manual_seed(0)
+    model = PartSegmenter(SegmenterConfig(width=0.35, decoder_channels=16)).eval()
+    trunk = torch.randn(2, 16, 9, 16)
+    reps, flips = [3, 2], torch.tensor([False, True])
+    keep = (torch.rand(5, 16, 1, 1) >= 0.2).float() / 0.8
+    index = torch.tensor([0, 0, 0, 1, 1])
+    with torch.inference_mode():
+        ref = F.softmax(model.classify(trunk[index], keep, flips[index]), dim=1).mean(0, keepdim=True)
+        ref = F.interpolate(ref, size=(36, 64), mode="bilinear", align_corners=False)
+        fast = mean_probs(model, trunk, reps, keep, flips, (36, 64))
+    assert fast.shape == (1, 6, 36, 64)
+    assert (fast - ref).abs().max() < 1e-6

@@ -134,7 +134,12 @@ class PartSegmenter(nn.Module):
         logits = self.head(y)
         if flip is not None:
             logits = torch.where(flip.to(y.device)[:, None, None, None], logits.flip(-1), logits)
-        return F.interpolate(logits, scale_factor=2.0, mode="bilinear", align_corners=False)  # undo the stem
+        return self.upsample_logits(logits)
+
+    @staticmethod
+    def upsample_logits(logits: torch.Tensor) -> torch.Tensor:
+        """Classifier logits at the decoder's resolution -> the network input's (undoes the stem's stride)."""
+        return F.interpolate(logits, scale_factor=2.0, mode="bilinear", align_corners=False)
 
     def decode(self, feats: list[torch.Tensor]) -> torch.Tensor:
         """Encoder features -> logits (B, num_classes, h, w) at the network's input resolution."""

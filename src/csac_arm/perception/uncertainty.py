@@ -35,14 +35,27 @@ only one under bfloat16 or off the CPU). The classifier's K dropout passes, the 
 and the upsampling stay in PyTorch (ONNX Runtime's resize was slower than PyTorch's)."""
 
 
-def mean_probs(model: PartSegmenter, trunk: torch.Tensor, index: torch.Tensor, keep: torch.Tensor,
-               flip: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+def mean_probs(model: PartSegmenter, trunk: torch.Tensor, reps: list[int], keep: torch.Tensor,
+               flips: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     """The K passes (Eq. 7) from the decoder features ``trunk`` (n_aug, d, h/2, w/2) of the
-    augmented inputs: pass k reads input ``index[k]`` with the channel dropout mask
-    ``keep[k]`` (K, d, 1, 1; 0 or 1/(1-p)) at the classifier's input and un-flips its logits
-    if ``flip[k]``; returns the mean softmax (1, C, H, W) upsampled to ``size``."""
-    logits = model.classify(trunk[index], keep, flip).float()
-    probs = F.softmax(logits, dim=1).mean(dim=0, keepdim=True)
+    augmented inputs: input a serves ``reps[a]`` consecutive passes, pass k with the channel
+    dropout mask ``keep[k]`` (K, d, 1, 1; 0 or 1/(1-p)) at the classifier's input, and input
+    a's logits are un-flipped if ``flips[a]``; returns the mean softmax (1, C, H, W)
+    upsampled to ``size``. The classifier is a 1x1 convolution, so a mask on its input
+    channels is a mask on its weight's columns: each input's passes are one matrix product
+    with the K masked weights stacked (the same sums as ``model.classify`` per pass, without
+    gathering K copies of the features; tests/test_perception.py checks the two agree)."""
+    n, d, h, w = trunk.shape
+    weight, bias = model.head.weight.reshape(-1, d), model.head.bias
+    c = weight.shape[0]
+    logits, k0 = [], 0
+    for a in range(n):
+        r = reps[a]
+        masked = (keep[k0:k0 + r].reshape(r, 1, d) * weight).reshape(r * c, d)
+        la = torch.addmm(bias.repeat(r)[:, None], masked, trunk[a].reshape(d, h * w)).reshape(r, c, h, w)
+        logits.append(la.flip(-1) if flips[a] else la)  # flipping commutes with the upsampling exactly
+        k0 += r
+    probs = F.softmax(model.upsample_logits(torch.cat(logits)).float(), dim=1).mean(dim=0, keepdim=True)
     return F.interpolate(probs, size=size, mode="bilinear", align_corners=False)
 
 
@@ -118,10 +131,9 @@ class UncertainSegmenter:
         if self.jitter > 0 and self.n_aug > 1:  # brightness and contrast jitter on RGB (pass 0 is clean)
             b = 1 + self.jitter * (2 * torch.rand(self.n_aug, 1, 1, 1, generator=self.gen) - 1)
             c = 1 + self.jitter * (2 * torch.rand(self.n_aug, 1, 1, 1, generator=self.gen) - 1)
-            b[0], c[0] = 1.0, 1.0
-            rgb = xs[:, :3]
+            rgb = xs[1:, :3]  # pass 0 is the clean frame (its draws are made and unused: one stream)
             mean = rgb.mean(dim=(1, 2, 3), keepdim=True)
-            xs = torch.cat([(((rgb - mean) * c + mean) * b).clamp(0, 1), xs[:, 3:]], dim=1)  # depth untouched
+            xs[1:, :3] = (((rgb - mean) * c[1:] + mean) * b[1:]).clamp(0, 1)  # depth untouched
         xs[flips] = xs[flips].flip(-1)
         return xs, flips
 
@@ -130,7 +142,6 @@ class UncertainSegmenter:
         """x: (1, C, H, W) -> mean softmax (C, H, W) over the K passes (Eq. 7)."""
         xs, flips = self.augment(x)
         reps = [self.k // self.n_aug + (1 if i < self.k % self.n_aug else 0) for i in range(self.n_aug)]
-        index = torch.repeat_interleave(torch.arange(self.n_aug), torch.tensor(reps))
         # one dropout mask per pass (channel-wise, as dropout2d), drawn from this object's generator
         p = self.model.cfg.dropout
         keep = (torch.rand(self.k, self.model.cfg.decoder_channels, 1, 1, generator=self.gen) >= p).float() / (1 - p)
@@ -141,7 +152,7 @@ class UncertainSegmenter:
         with torch.autocast(x.device.type, dtype=torch.bfloat16, enabled=self.precision == "bf16"):
             if self.backend == "torch":
                 trunk = self.model.trunk(xs)  # (n_aug, d, h/2, w/2)
-            return mean_probs(self.model, trunk, index, keep, flips[index], tuple(x.shape[-2:]))[0]
+            return mean_probs(self.model, trunk, reps, keep, flips, tuple(x.shape[-2:]))[0]
 
     def __call__(self, rgb: np.ndarray, depth: np.ndarray | None = None):
         if rgb.ndim != 3 or rgb.shape[-1] != 3:
