@@ -47,7 +47,7 @@ def mean_probs(model: PartSegmenter, trunk: torch.Tensor, reps: list[int], keep:
     gathering K copies of the features; tests/test_perception.py checks the two agree)."""
     n, d, h, w = trunk.shape
     weight, bias = model.head.weight.reshape(-1, d), model.head.bias
-    c = weight.shape[0]
+    c, keep = weight.shape[0], keep.to(weight.device)  # the masks are drawn on the CPU generator
     logits, k0 = [], 0
     for a in range(n):
         r = reps[a]
