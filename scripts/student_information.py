@@ -36,6 +36,7 @@ from csac_arm.rl.buffer import ObsAdapter
 from csac_arm.rl.checkpoint import load_agent
 from csac_arm.rl.env_factory import make_env_for
 from csac_arm.rl.export import POLICIES_DIR
+from csac_arm.rl.networks import mlp
 from csac_arm.rl.rollout import to_env_action
 
 # Columns of the task state (envs/observe.py task_state, obs version 2)
@@ -74,17 +75,12 @@ def collect(task: str, episodes: int, out: str, seed: int = 0, noise: float = 0.
           f"{time.time() - t0:.0f} s -> {out}")
 
 
-def _mlp(i: int, o: int) -> nn.Module:
-    return nn.Sequential(nn.Linear(i, 256), nn.LayerNorm(256), nn.ReLU(), nn.Linear(256, 256), nn.LayerNorm(256),
-                         nn.ReLU(), nn.Linear(256, o))
-
-
 def _fit(inputs, y, train, steps, batch, encoder=None) -> tuple[float, float]:
     """Adam on the squared error of tanh(output) against the label; (train, held-out) MSE."""
     x, pts, mask = inputs
     mu, sd = x[train].mean(0), x[train].std(0) + 1e-6
     x = (x - mu) / sd
-    head = _mlp(x.shape[1] + (encoder.feature_dim if encoder else 0), y.shape[1])
+    head = nn.Sequential(mlp(x.shape[1] + (encoder.feature_dim if encoder else 0)), nn.Linear(256, y.shape[1]))
     params = list(head.parameters()) + (list(encoder.parameters()) if encoder else [])
     opt = torch.optim.Adam(params, lr=1e-3)
 
