@@ -1,0 +1,75 @@
+"""Rank policies of one task on several validation sets, to choose what ships.
+
+Used where candidates were validated on different object sets (a policy trained on the
+generator's wide ranges validates on wide objects, the shipped one on base objects), so
+their own val.json files do not rank them: every candidate is measured here on every set,
+on the same episodes (seeds from ``VALIDATION_SEED``, never a test id). Rule: the highest
+mean success over the sets, then the lowest mean energy, as `ship_policies.py` ranks on one
+set. Results go to ``--json`` after each evaluation (atomic), so a rerun resumes.
+
+    .venv/bin/python scripts/rank_on_validation.py src/csac_arm/rl/policies/open-drawer.pt \\
+        runs/cpu-scratch-wide/open-drawer/csac-scratch/seed0/best.pt \\
+        --set sample:20 --set sample-wide:40 --json results/cpu-scratch-wide/drawer-ranking.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from csac_arm.common.io import atomic_write_json
+from csac_arm.experiments.evaluate import evaluate_checkpoint
+from csac_arm.rl.config import VALIDATION_SEED
+
+KEYS = ("success_rate", "energy", "steps_to_success", "cost_per_step")
+
+
+def parse_set(text: str) -> tuple[str, int]:
+    split, _, n = text.partition(":")
+    if not split or not n.isdigit() or int(n) <= 0:
+        raise argparse.ArgumentTypeError(f"--set wants SPLIT:EPISODES (e.g. sample-wide:40), got {text!r}")
+    return split, int(n)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("policies", nargs="+", help="checkpoints or shipped policy files of one task")
+    ap.add_argument("--set", dest="sets", type=parse_set, action="append", required=True,
+                    help="a validation set, SPLIT:EPISODES (repeatable)")
+    ap.add_argument("--json", required=True, help="where the table goes (read back to resume)")
+    args = ap.parse_args()
+    for p in args.policies:
+        if not Path(p).is_file():
+            raise SystemExit(f"rank_on_validation: no policy file {p}")
+    out = Path(args.json)
+    table = json.loads(out.read_text()) if out.exists() else {}
+    tasks = set()
+    for p in args.policies:
+        for split, n in args.sets:
+            key = f"{p} | {split}:{n}"
+            if key not in table:
+                r = evaluate_checkpoint(p, episodes=n, split=split, seed=VALIDATION_SEED)
+                table[key] = {k: r[k] for k in KEYS} | {"task": r["task"]}
+                atomic_write_json(out, table)
+            tasks.add(table[key]["task"])
+            print(f"{key}: success {table[key]['success_rate']:.2f}, energy {table[key]['energy']:.1f}", flush=True)
+    if len(tasks) != 1:
+        raise SystemExit(f"rank_on_validation: the policies are of several tasks: {sorted(tasks)}")
+
+    def score(p: str) -> tuple[float, float]:
+        rows = [table[f"{p} | {s}:{n}"] for s, n in args.sets]
+        return (sum(r["success_rate"] for r in rows) / len(rows), -sum(r["energy"] for r in rows) / len(rows))
+
+    ranked = sorted(args.policies, key=score, reverse=True)
+    for i, p in enumerate(ranked):
+        s, e = score(p)
+        print(f"{i + 1}. {p}: mean validation success {s:.3f}, mean energy {-e:.1f}")
+    table["ranking"] = [{"policy": p, "mean_success": score(p)[0], "mean_energy": -score(p)[1]} for p in ranked]
+    table["sets"] = [f"{s}:{n}" for s, n in args.sets]
+    table["validation_seed"] = VALIDATION_SEED
+    atomic_write_json(out, table)
+
+
+if __name__ == "__main__":
+    main()
