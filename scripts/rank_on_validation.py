@@ -20,6 +20,7 @@ from pathlib import Path
 
 from csac_arm.common.io import atomic_write_json
 from csac_arm.experiments.evaluate import evaluate_checkpoint
+from csac_arm.rl.checkpoint import load_agent
 from csac_arm.rl.config import VALIDATION_SEED
 
 KEYS = ("success_rate", "energy", "steps_to_success", "cost_per_step")
@@ -42,9 +43,11 @@ def main() -> None:
     for p in args.policies:
         if not Path(p).is_file():
             raise SystemExit(f"rank_on_validation: no policy file {p}")
+    tasks = {p: load_agent(p)[0].task for p in args.policies}  # before any evaluation, not after all of them
+    if len(set(tasks.values())) != 1:
+        raise SystemExit(f"rank_on_validation: the policies are of several tasks: {tasks}")
     out = Path(args.json)
     table = json.loads(out.read_text()) if out.exists() else {}
-    tasks = set()
     for p in args.policies:
         for split, n in args.sets:
             key = f"{p} | {split}:{n}"
@@ -52,10 +55,7 @@ def main() -> None:
                 r = evaluate_checkpoint(p, episodes=n, split=split, seed=VALIDATION_SEED)
                 table[key] = {k: r[k] for k in KEYS} | {"task": r["task"]}
                 atomic_write_json(out, table)
-            tasks.add(table[key]["task"])
             print(f"{key}: success {table[key]['success_rate']:.2f}, energy {table[key]['energy']:.1f}", flush=True)
-    if len(tasks) != 1:
-        raise SystemExit(f"rank_on_validation: the policies are of several tasks: {sorted(tasks)}")
 
     def score(p: str) -> tuple[float, float]:
         rows = [table[f"{p} | {s}:{n}"] for s, n in args.sets]
