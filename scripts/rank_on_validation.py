@@ -57,15 +57,14 @@ def main() -> None:
                 atomic_write_json(out, table)
             print(f"{key}: success {table[key]['success_rate']:.2f}, energy {table[key]['energy']:.1f}", flush=True)
 
-    def score(p: str) -> tuple[float, float]:
+    scores = {}  # policy -> (mean success, mean energy) over the sets
+    for p in args.policies:
         rows = [table[f"{p} | {s}:{n}"] for s, n in args.sets]
-        return (sum(r["success_rate"] for r in rows) / len(rows), -sum(r["energy"] for r in rows) / len(rows))
-
-    ranked = sorted(args.policies, key=score, reverse=True)
+        scores[p] = (sum(r["success_rate"] for r in rows) / len(rows), sum(r["energy"] for r in rows) / len(rows))
+    ranked = sorted(args.policies, key=lambda p: (scores[p][0], -scores[p][1]), reverse=True)
     for i, p in enumerate(ranked):
-        s, e = score(p)
-        print(f"{i + 1}. {p}: mean validation success {s:.3f}, mean energy {-e:.1f}")
-    table["ranking"] = [{"policy": p, "mean_success": score(p)[0], "mean_energy": -score(p)[1]} for p in ranked]
+        print(f"{i + 1}. {p}: mean validation success {scores[p][0]:.3f}, mean energy {scores[p][1]:.1f}")
+    table["ranking"] = [{"policy": p, "mean_success": scores[p][0], "mean_energy": scores[p][1]} for p in ranked]
     table["sets"] = [f"{s}:{n}" for s, n in args.sets]
     table["validation_seed"] = VALIDATION_SEED
     atomic_write_json(out, table)
