@@ -5,7 +5,9 @@ generator's wide ranges validates on wide objects, the shipped one on base objec
 their own val.json files do not rank them: every candidate is measured here on every set,
 on the same episodes (seeds from ``VALIDATION_SEED``, never a test id). Rule: the highest
 mean success over the sets, then the lowest mean energy, as `ship_policies.py` ranks on one
-set. Results go to ``--json`` after each evaluation (atomic), so a rerun resumes.
+set. Results go to ``--json`` after each evaluation (atomic), so a rerun resumes; each entry
+is keyed by the file's path and a hash of its bytes, so a file that changed since (a reshipped
+policy, a run's checkpoint.pt that has trained on) is measured again, never read back stale.
 
     .venv/bin/python scripts/rank_on_validation.py src/csac_arm/rl/policies/open-drawer.pt \\
         runs/cpu-scratch-wide/open-drawer/csac-scratch/seed0/best.pt \\
@@ -15,6 +17,7 @@ set. Results go to ``--json`` after each evaluation (atomic), so a rerun resumes
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 from pathlib import Path
 
@@ -33,6 +36,11 @@ def parse_set(text: str) -> tuple[str, int]:
     return split, int(n)
 
 
+def file_id(path: str) -> str:
+    """The first 12 hex digits of the file's SHA-256: what an entry was measured on."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("policies", nargs="+", help="checkpoints or shipped policy files of one task")
@@ -46,11 +54,12 @@ def main() -> None:
     tasks = {p: load_agent(p)[0].task for p in args.policies}  # before any evaluation, not after all of them
     if len(set(tasks.values())) != 1:
         raise SystemExit(f"rank_on_validation: the policies are of several tasks: {tasks}")
+    ids = {p: file_id(p) for p in args.policies}
     out = Path(args.json)
     table = json.loads(out.read_text()) if out.exists() else {}
     for p in args.policies:
         for split, n in args.sets:
-            key = f"{p} | {split}:{n}"
+            key = f"{p}@{ids[p]} | {split}:{n}"
             if key not in table:
                 r = evaluate_checkpoint(p, episodes=n, split=split, seed=VALIDATION_SEED)
                 table[key] = {k: r[k] for k in KEYS} | {"task": r["task"]}
@@ -59,12 +68,13 @@ def main() -> None:
 
     scores = {}  # policy -> (mean success, mean energy) over the sets
     for p in args.policies:
-        rows = [table[f"{p} | {s}:{n}"] for s, n in args.sets]
+        rows = [table[f"{p}@{ids[p]} | {s}:{n}"] for s, n in args.sets]
         scores[p] = (sum(r["success_rate"] for r in rows) / len(rows), sum(r["energy"] for r in rows) / len(rows))
     ranked = sorted(args.policies, key=lambda p: (scores[p][0], -scores[p][1]), reverse=True)
     for i, p in enumerate(ranked):
         print(f"{i + 1}. {p}: mean validation success {scores[p][0]:.3f}, mean energy {scores[p][1]:.1f}")
-    table["ranking"] = [{"policy": p, "mean_success": scores[p][0], "mean_energy": scores[p][1]} for p in ranked]
+    table["ranking"] = [dict(policy=p, file_id=ids[p], mean_success=scores[p][0], mean_energy=scores[p][1])
+                        for p in ranked]
     table["sets"] = [f"{s}:{n}" for s, n in args.sets]
     table["validation_seed"] = VALIDATION_SEED
     atomic_write_json(out, table)
