@@ -52,6 +52,11 @@ def test_distill_writes_a_point_cloud_policy_and_resumes_where_it_stopped(tmp_pa
     with pytest.raises(KeyboardInterrupt):
         run_distill(cfg, tmp_path / "cut")
     monkeypatch.setattr(distill, "regress", fit)
+    # a checkpoint written before teacher_episodes and beta existed resumes at their defaults
+    from csac_arm.rl.checkpoint import load_checkpoint, save_checkpoint
+    state = load_checkpoint(tmp_path / "cut" / "checkpoint.pt")
+    state["config"] = {k: v for k, v in state["config"].items() if k not in ("teacher_episodes", "beta")}
+    save_checkpoint(tmp_path / "cut" / "checkpoint.pt", state)
     again = run_distill(cfg, tmp_path / "cut")["history"]
     strip = lambda hs: json.dumps([{k: v for k, v in h.items() if k != "wall_s"} for h in hs])  # noqa: E731 (NaN-safe)
     assert strip(again) == strip(rows)
@@ -70,3 +75,23 @@ def test_distill_writes_a_point_cloud_policy_and_resumes_where_it_stopped(tmp_pa
     assert student_cfg.agent.point_centroids and student.encoder.centroids
     with pytest.raises(ValueError, match="student.s obs"):
         DistillConfig(teacher="x.pt", obs="state")
+    with pytest.raises(ValueError, match="beta is a share"):
+        DistillConfig(teacher="x.pt", beta=1.5)
+    with pytest.raises(ValueError, match="teacher_episodes >= 1"):
+        DistillConfig(teacher="x.pt", teacher_episodes=0)
+
+
+def test_distill_collects_teacher_episodes_in_iteration_zero(tmp_path, monkeypatch):
+    import csac_arm.rl.distill as distill
+
+    run, calls = distill.run_episode, []
+
+    def counted(*a, **kw):
+        calls.append(1)
+        return run(*a, **kw)
+
+    monkeypatch.setattr(distill, "run_episode", counted)
+    cfg = DistillConfig(teacher=str(POLICIES_DIR / "open-door.pt"), obs="points-gt", iterations=2, episodes=1,
+                        teacher_episodes=3, beta=0.0, val_episodes=1, min_updates=5, epochs=1)
+    rows = run_distill(cfg, tmp_path, progress=False)["history"]
+    assert len(calls) == 3 + 1 and len(rows) == 2

@@ -156,8 +156,9 @@ def cmd_distill(args) -> int:
     from .rl.distill import DistillConfig, run_distill
 
     cfg = DistillConfig(teacher=args.teacher, obs=args.obs, sampler=args.sampler, seed=args.seed, iterations=args.iterations,
-                        episodes=args.episodes, noise=args.noise, val_episodes=args.val_episodes,
-                        centroids=args.centroids)
+                        episodes=args.episodes, teacher_episodes=args.teacher_episodes, beta=args.beta,
+                        noise=args.noise, epochs=args.epochs, min_updates=args.min_updates,
+                        val_episodes=args.val_episodes, centroids=args.centroids)
     tag = f"{args.obs}-{args.sampler}" + ("-c" if args.centroids else "")
     out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{tag}-s{args.seed}"
     res = run_distill(cfg, out)
@@ -354,7 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the part point sampler (the paper's fcua, its ablations, the baselines)")
     p.add_argument("--iterations", type=int, default=6)
     p.add_argument("--episodes", type=int, default=30, help="episodes collected per iteration")
+    p.add_argument("--teacher-episodes", type=int, default=None,
+                   help="episodes of iteration 0, which the teacher executes (default: --episodes)")
+    p.add_argument("--beta", type=float, default=0.5, help="iteration i lets the teacher execute a share beta**i of "
+                                                           "its episodes")
     p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
+    p.add_argument("--epochs", type=int, default=8, help="passes over the aggregated data after each iteration")
+    p.add_argument("--min-updates", type=int, default=400, help="fewest gradient steps after each iteration")
     p.add_argument("--val-episodes", type=int, default=20, help="validation episodes per iteration (sampled objects)")
     p.add_argument("--centroids", action="store_true", help="the student's PointNet feature also carries the part "
                                                             "centroids (the handle's offset from the tool)")

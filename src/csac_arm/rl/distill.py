@@ -5,7 +5,7 @@ The teacher is a trained policy file that reads the simulator's state (``obs`` '
 the student reads only what a real robot has: the hand camera's part point cloud (learned
 or ground-truth masks, the paper's FCUW sampler) and proprioception. Every step the env's
 ``state_observation`` gives the teacher its view of the same state, and the teacher's mean
-action is the label. Iteration i executes the teacher in a share beta = 0.5^i of the
+action is the label. Iteration i executes the teacher in a share beta^i of the
 episodes (iteration 0: its own trajectories) and the student in the rest, with a little
 Gaussian noise on the executed action for coverage; the student (PointNet + actor, the
 agent's networks) is then fitted on everything collected so far: squared error of its
@@ -58,6 +58,12 @@ class DistillConfig:
     """DAgger iterations (iteration 0 executes the teacher)."""
     episodes: int = 30
     """Episodes collected per iteration."""
+    teacher_episodes: int | None = None
+    """Episodes of iteration 0, the teacher's own (None: ``episodes``). More of them is more
+    objects seen in the states the student should reach (a behaviour-cloning start)."""
+    beta: float = 0.5
+    """Iteration i executes the teacher in a share beta**i of its episodes (Ross et al.'s
+    mixing; 0.5 halves the teacher's share each iteration)."""
     noise: float = 0.1
     """Std of the Gaussian noise on executed actions."""
     epochs: int = 8
@@ -79,6 +85,10 @@ class DistillConfig:
             raise ValueError(f"the student's obs must be one of {POINT_OBS}, got {self.obs!r}")
         if min(self.iterations, self.episodes, self.val_episodes, self.batch_size) < 1:
             raise ValueError(f"need iterations, episodes, val_episodes, batch_size >= 1, got {self}")
+        if self.teacher_episodes is not None and self.teacher_episodes < 1:
+            raise ValueError(f"need teacher_episodes >= 1 (or None for episodes), got {self.teacher_episodes}")
+        if not 0.0 <= self.beta <= 1.0:
+            raise ValueError(f"beta is a share of episodes, in [0, 1]; got {self.beta}")
         if self.noise < 0 or self.lr <= 0:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
 
@@ -169,14 +179,15 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         start, commits = len(history), resume["commits"] + ([commit] if commit not in resume["commits"] else [])
         t0 -= history[-1]["wall_s"]
     for it in range(start, cfg.iterations):
-        policy = _Labelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), 0.5**it, cfg.noise, rng)
+        policy = _Labelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), cfg.beta**it, cfg.noise, rng)
+        n_episodes = cfg.teacher_episodes if it == 0 and cfg.teacher_episodes is not None else cfg.episodes
 
         def record(o, a, r, nxt, term, info):
             for k, v in zip(data, adapt(o)):
                 data[k].append(v)
 
         succ = [run_episode(env, policy, seed=int(rng.integers(2**31)), on_step=record).success
-                for _ in tqdm(range(cfg.episodes), desc=f"distill {sc.task} it{it}", unit="ep", disable=not progress)]
+                for _ in tqdm(range(n_episodes), desc=f"distill {sc.task} it{it}", unit="ep", disable=not progress)]
         labels.extend(policy.labels)
         arrays = {k: np.stack(v) for k, v in data.items()}
         y = np.stack(labels).astype(np.float32)
@@ -210,8 +221,9 @@ def _resume_state(cfg: DistillConfig, out: Path) -> dict | None:
     if not ckpt.is_file():
         raise ValueError(f"{out} already holds a distillation run without a checkpoint to resume; use another --out")
     state = load_checkpoint(ckpt)
-    if state.get("config") != asdict(cfg):
-        diff = {k: (state["config"].get(k), v) for k, v in asdict(cfg).items() if state["config"].get(k) != v}
+    saved = {**asdict(DistillConfig(teacher=cfg.teacher)), **state.get("config", {})}  # fields added later: defaults
+    if saved != asdict(cfg):
+        diff = {k: (saved.get(k), v) for k, v in asdict(cfg).items() if saved.get(k) != v}
         raise ValueError(f"{out} holds a distillation run with other settings (saved, asked): {diff}; "
                          f"use another --out")
     if len(state["history"]) >= cfg.iterations:
