@@ -25,7 +25,7 @@ import torch
 from csac_arm.rl.buffer import ObsAdapter
 from csac_arm.rl.checkpoint import load_agent
 from csac_arm.rl.config import VALIDATION_SEED
-from csac_arm.rl.distill import _Labelled
+from csac_arm.rl.distill import TeacherLabelled
 from csac_arm.rl.env_factory import make_env_for
 from csac_arm.rl.rollout import AgentPolicy, run_episode
 
@@ -36,8 +36,8 @@ def _setup(student_path: str, teacher_path: str):
     scfg, student = load_agent(student_path)
     tcfg, teacher = load_agent(teacher_path)
     env = make_env_for(scfg, scfg.val_split)
-    return env, (lambda beta: _Labelled(teacher, tcfg, AgentPolicy(student, ObsAdapter(env.observation_space)),
-                                        beta, 0.0, np.random.default_rng(0)))
+    student_policy = AgentPolicy(student, ObsAdapter(env.observation_space))
+    return env, (lambda beta: TeacherLabelled(teacher, tcfg, student_policy, beta, 0.0, np.random.default_rng(0)))
 
 
 def trace(args) -> None:

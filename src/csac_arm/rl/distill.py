@@ -41,6 +41,10 @@ from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
 
+SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5}
+"""DistillConfig fields added after runs were saved, at the value those runs had (iteration 0
+as long as the others, the teacher's share halved each iteration), for checkpoints that predate them."""
+
 
 @dataclass(frozen=True)
 class DistillConfig:
@@ -80,6 +84,10 @@ class DistillConfig:
     centroids: bool = False
     """The student's PointNet feature also carries the part centroids (``AgentConfig.point_centroids``)."""
 
+    def episodes_of(self, iteration: int) -> int:
+        """Episodes collected in ``iteration``: ``teacher_episodes`` for iteration 0 where set."""
+        return self.teacher_episodes if iteration == 0 and self.teacher_episodes is not None else self.episodes
+
     def __post_init__(self):
         if self.obs not in POINT_OBS:
             raise ValueError(f"the student's obs must be one of {POINT_OBS}, got {self.obs!r}")
@@ -93,7 +101,7 @@ class DistillConfig:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
 
 
-class _Labelled:
+class TeacherLabelled:
     """Executes the student's (or the teacher's) action; records the teacher's label."""
 
     def __init__(self, teacher: Agent, teacher_cfg: TrainConfig, student: AgentPolicy, beta, noise, rng):
@@ -179,15 +187,14 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         start, commits = len(history), resume["commits"] + ([commit] if commit not in resume["commits"] else [])
         t0 -= history[-1]["wall_s"]
     for it in range(start, cfg.iterations):
-        policy = _Labelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), cfg.beta**it, cfg.noise, rng)
-        n_episodes = cfg.teacher_episodes if it == 0 and cfg.teacher_episodes is not None else cfg.episodes
+        policy = TeacherLabelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), cfg.beta**it, cfg.noise, rng)
 
         def record(o, a, r, nxt, term, info):
             for k, v in zip(data, adapt(o)):
                 data[k].append(v)
 
         succ = [run_episode(env, policy, seed=int(rng.integers(2**31)), on_step=record).success
-                for _ in tqdm(range(n_episodes), desc=f"distill {sc.task} it{it}", unit="ep", disable=not progress)]
+                for _ in tqdm(range(cfg.episodes_of(it)), desc=f"distill {sc.task} it{it}", unit="ep", disable=not progress)]
         labels.extend(policy.labels)
         arrays = {k: np.stack(v) for k, v in data.items()}
         y = np.stack(labels).astype(np.float32)
@@ -221,7 +228,7 @@ def _resume_state(cfg: DistillConfig, out: Path) -> dict | None:
     if not ckpt.is_file():
         raise ValueError(f"{out} already holds a distillation run without a checkpoint to resume; use another --out")
     state = load_checkpoint(ckpt)
-    saved = {**asdict(DistillConfig(teacher=cfg.teacher)), **state.get("config", {})}  # fields added later: defaults
+    saved = {**SAVED_DISTILL_DEFAULTS, **state.get("config", {})}
     if saved != asdict(cfg):
         diff = {k: (saved.get(k), v) for k, v in asdict(cfg).items() if saved.get(k) != v}
         raise ValueError(f"{out} holds a distillation run with other settings (saved, asked): {diff}; "
