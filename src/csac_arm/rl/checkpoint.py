@@ -133,7 +133,11 @@ def _dims_from_weights(agent_state: dict) -> dict:
 def load_agent(checkpoint: str | Path, device: str = "cpu") -> tuple[TrainConfig, Agent]:
     """(TrainConfig, Agent) of a trainer checkpoint (or its run folder) or a shipped policy
     file (actor and encoder only)."""
-    state = load_checkpoint(checkpoint, device)
+    return agent_from_state(load_checkpoint(checkpoint, device), checkpoint)
+
+
+def agent_from_state(state: dict, name: str | Path = "the policy") -> tuple[TrainConfig, Agent]:
+    """(TrainConfig, Agent) of a loaded checkpoint or policy dict (``name`` for errors)."""
     try:
         cfg = train_config_from_dict(state["config"], saved=True)
         dims = state.get("dims") or _dims_from_weights(state["agent"])
@@ -147,5 +151,5 @@ def load_agent(checkpoint: str | Path, device: str = "cpu") -> tuple[TrainConfig
             if agent.encoder is not None:
                 agent.encoder.load_state_dict(agent_state["encoder"])
     except (KeyError, RuntimeError, TypeError) as err:
-        raise ValueError(f"checkpoint {checkpoint} does not fit this version's networks ({err})") from err
+        raise ValueError(f"checkpoint {name} does not fit this version's networks ({err})") from err
     return cfg, agent

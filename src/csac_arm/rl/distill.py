@@ -41,9 +41,11 @@ from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
 
-SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5}
+SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action"}
 """DistillConfig fields added after runs were saved, at the value those runs had (iteration 0
 as long as the others, the teacher's share halved each iteration), for checkpoints that predate them."""
+
+PREDICT = ("action", "state")
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,9 @@ class DistillConfig:
     """Validation episodes (deterministic student, sampled objects) after each iteration."""
     centroids: bool = False
     """The student's PointNet feature also carries the part centroids (``AgentConfig.point_centroids``)."""
+    predict: str = "action"
+    """What the camera student learns: 'action' (it imitates the teacher's actions) or 'state'
+    (it estimates the teacher's task state and the teacher acts on the estimate: ``rl.estimate``)."""
 
     def episodes_of(self, iteration: int) -> int:
         """Episodes collected in ``iteration``: ``teacher_episodes`` for iteration 0 where set."""
@@ -97,6 +102,10 @@ class DistillConfig:
             raise ValueError(f"need teacher_episodes >= 1 (or None for episodes), got {self.teacher_episodes}")
         if not 0.0 <= self.beta <= 1.0:
             raise ValueError(f"beta is a share of episodes, in [0, 1]; got {self.beta}")
+        if self.predict not in PREDICT:
+            raise ValueError(f"predict must be one of {PREDICT}, got {self.predict!r}")
+        if self.predict == "state" and self.centroids:
+            raise ValueError("centroids is an option of the action student; the state estimator always has them")
         if self.noise < 0 or self.lr <= 0:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
 
@@ -156,6 +165,10 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     lets the same call resume an interrupted run from its last finished iteration."""
     out = Path(out)
     resume = _resume_state(cfg, out)
+    if cfg.predict == "state":
+        from .estimate import run_state_distill
+
+        return run_state_distill(cfg, out, resume, progress)
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher = load_agent(cfg.teacher)

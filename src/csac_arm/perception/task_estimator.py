@@ -1,0 +1,132 @@
+"""The teacher's task state estimated from the hand camera (issue 12, the state route).
+
+A distilled student imitates the teacher's *actions*; this module estimates the teacher's
+*input* instead: the object's target point, grasp frame, joint axis and anchor, joint
+position, progress and goal (``ObservationMixin.task_state``), from the part point cloud and
+proprioception, so that the state policy itself can act on the estimate. What the camera
+must learn is then geometry, which does not depend on who drives the arm, rather than a
+fast teacher's corrections off its own path.
+
+Geometry is estimated in the tool frame (where the points are) and mapped to the world
+with the tool's pose, which a robot knows from its joint encoders (``tcp_pose``, a
+proprioceptive entry). Positions are predicted as an offset from the centroid of the
+target part's sampled points (zero where none is in view): a max pool keeps which
+features occur, not precisely where, and a grasp needs the handle to about a centimetre
+(``results/distill/README.md``: the drawer teacher loses 10 points at a 1 cm bias).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import torch
+from torch import nn
+
+from ..rl.networks import mlp
+from .pointnet import PointNet
+
+ESTIMATE_FIELDS = (("target", 3), ("grasp_x", 3), ("grasp_y", 3), ("axis", 3), ("anchor", 3), ("q", 1),
+                   ("progress", 1), ("q_goal", 1))
+"""What is estimated, in the tool frame: the target point, the first two columns of the
+grasp frame's rotation, the joint axis, the joint anchor, then the joint position, the
+progress and the goal position (18 numbers)."""
+ESTIMATE_DIM = sum(n for _, n in ESTIMATE_FIELDS)
+_OFFSET_FROM_CENTROID = (slice(0, 3), slice(12, 15))  # target and anchor: centroid + learned offset
+
+
+def quat_to_mat(quat: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion (w, x, y, z) -> (3, 3) rotation."""
+    mat = np.empty(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=np.float64))
+    return mat.reshape(3, 3)
+
+
+def true_estimate_target(base) -> np.ndarray:
+    """The quantities the estimator learns, from the simulator (training labels only)."""
+    sc, d = base.scene, base.data
+    t, rot = d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3)
+    grasp = d.site_xmat[sc.grasp_site].reshape(3, 3) if sc.grasp_site >= 0 else d.xmat[sc.moving_body].reshape(3, 3)
+    g = rot.T @ grasp
+    task = base.task_state(1)  # q, progress, q_goal at 13:16
+    return np.concatenate([rot.T @ (base.target_point() - t), g[:, 0], g[:, 1], rot.T @ d.xaxis[sc.obj_joint],
+                           rot.T @ (d.xanchor[sc.obj_joint] - t), task[13:16]]).astype(np.float32)
+
+
+def task_state_from_estimate(est: np.ndarray, tcp_pose: np.ndarray, obs_version: int = 2) -> np.ndarray:
+    """An estimate (18,) in the tool frame and the tool's pose (7,: position, quaternion) ->
+    the teacher's task state (16 or 19,) in the world frame, as ``task_state`` lays it out."""
+    t, rot = np.asarray(tcp_pose[:3], np.float64), quat_to_mat(tcp_pose[3:7])
+    est = np.asarray(est, np.float64)
+    x = est[3:6] / max(np.linalg.norm(est[3:6]), 1e-8)  # Gram-Schmidt: the nearest rotation's frame
+    y = est[6:9] - x * (x @ est[6:9])
+    y /= max(np.linalg.norm(y), 1e-8)
+    grasp = rot @ np.stack([x, y, np.cross(x, y)], axis=1)
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, grasp.reshape(-1))
+    quat = quat if quat[0] >= 0 else -quat  # one sign per rotation, as task_state
+    axis = rot @ est[9:12]
+    rel = rot @ est[0:3]
+    parts = [t + rel, quat, axis / max(np.linalg.norm(axis), 1e-8), t + rot @ est[12:15], est[15:18]]
+    if obs_version >= 2:
+        parts.append(rel)
+    return np.concatenate(parts).astype(np.float32)
+
+
+class TaskStateEstimator(nn.Module):
+    """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18).
+
+    PointNet with part centroids, then an MLP beside the normalised flat observation. The
+    outputs are normalised; ``predict`` maps them back to metres and adds the target part's
+    centroid to the target and anchor offsets. The normalisation is set from the first data
+    (``set_normalisation``) and saved with the weights."""
+
+    def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256)):
+        super().__init__()
+        if not 0 <= target_class < point_dim - 3:
+            raise ValueError(f"target_class {target_class} is not one of the {point_dim - 3} part classes")
+        self.flat_dim, self.point_dim, self.target_class = flat_dim, point_dim, target_class
+        self.pointnet = PointNet(point_dim, centroids=True)
+        self.body = mlp(self.pointnet.feature_dim + flat_dim, hidden)
+        self.out = nn.Linear(hidden[-1], ESTIMATE_DIM)
+        for name, dim in (("x_mean", flat_dim), ("x_std", flat_dim), ("y_mean", ESTIMATE_DIM), ("y_std", ESTIMATE_DIM)):
+            self.register_buffer(name, torch.zeros(dim) if "mean" in name else torch.ones(dim))
+
+    def centroid(self, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The target part's sampled points' mean (B, 3) in the tool frame; zero if none is in view."""
+        w = points[..., 3 + self.target_class].float() * mask.float()
+        return torch.einsum("bn,bnd->bd", w, points[..., :3].float()) / w.sum(1, keepdim=True).clamp_min(1.0)
+
+    def offset(self, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """What ``predict`` adds to the de-normalised output (B, 18): the centroid on the
+        target and anchor rows, zero elsewhere."""
+        c = self.centroid(points, mask)
+        off = torch.zeros(len(c), ESTIMATE_DIM, dtype=c.dtype, device=c.device)
+        for s in _OFFSET_FROM_CENTROID:
+            off[:, s] = c
+        return off
+
+    def set_normalisation(self, flat: np.ndarray, points: np.ndarray, mask: np.ndarray, targets: np.ndarray) -> None:
+        with torch.no_grad():
+            f, y = torch.as_tensor(flat), torch.as_tensor(targets)
+            y = y - self.offset(torch.as_tensor(points), torch.as_tensor(mask))
+            self.x_mean.copy_(f.mean(0)), self.x_std.copy_(f.std(0).clamp_min(1e-3))
+            self.y_mean.copy_(y.mean(0)), self.y_std.copy_(y.std(0).clamp_min(1e-3))
+
+    def forward(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The normalised output (B, 18)."""
+        x = (flat - self.x_mean) / self.x_std
+        return self.out(self.body(torch.cat([self.pointnet(points, mask), x], dim=-1)))
+
+    def normalised_target(self, targets: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """True estimate targets (B, 18) in the output's normalised space (the loss's)."""
+        return (targets - self.offset(points, mask) - self.y_mean) / self.y_std
+
+    @torch.no_grad()
+    def predict(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The estimate (B, 18) in metres, unit vectors and joint units."""
+        return self(flat, points, mask) * self.y_std + self.y_mean + self.offset(points, mask)
+
+
+def estimate_loss(est: TaskStateEstimator, flat, points, mask, targets) -> torch.Tensor:
+    """Mean squared error in the normalised space, every output alike."""
+    return (est(flat, points, mask) - est.normalised_target(targets, points, mask)).pow(2).mean()

@@ -1,0 +1,218 @@
+"""The state route of issue 12: the camera estimates the teacher's task state and the state
+policy acts on the estimate (``csac-arm distill --predict state``).
+
+DAgger over the composite policy (Ross et al. 2011, on the estimator): iteration i
+executes the teacher on the true state in a share beta**i of its episodes and the
+composite (the teacher on the camera's estimate) in the rest, records the part point
+cloud, proprioception and the true task state at every step, and fits the estimator
+(``perception.task_estimator``) on everything collected so far. The labels are geometry,
+not the teacher's actions, so they mean the same on the states the composite reaches as on
+the teacher's own. Selection on validation episodes (fresh objects), never the test ids.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..common.io import atomic_write_csv, atomic_write_json
+from ..common.seeding import seed_everything
+from ..envs import make_env
+from ..envs.objects import PART_ID
+from ..perception.task_estimator import TaskStateEstimator, estimate_loss, task_state_from_estimate, true_estimate_target
+from .buffer import ObsAdapter
+from .checkpoint import agent_from_state, git_commit, load_agent, save_checkpoint
+from .config import VALIDATION_SEED, train_config_from_dict
+from .dagger import record_iteration
+from .env_factory import make_env_for
+from .rollout import evaluate, run_episode, to_env_action
+
+POLICY_KIND = "estimated-state"
+"""``kind`` of a policy file that holds a teacher and a task-state estimator."""
+
+
+class EstimatedStatePolicy:
+    """The teacher (a state policy) acting on the camera's estimate of its task state."""
+
+    def __init__(self, teacher, teacher_cfg, estimator: TaskStateEstimator, adapt: ObsAdapter | None = None):
+        self.teacher, self.estimator, self.adapt = teacher, estimator, adapt
+        self.version = teacher_cfg.obs_version
+        space = make_env(teacher_cfg.task, obs_mode="state", obs_version=self.version).observation_space
+        self.teacher_adapt = ObsAdapter(space)
+        self.last_estimate: np.ndarray | None = None
+        """The last step's task-state estimate (world frame), for diagnostics."""
+
+    def reset(self, env) -> None:
+        self.low, self.high = env.action_space.low, env.action_space.high
+        if self.adapt is None:
+            self.adapt = ObsAdapter(env.observation_space)
+
+    def estimate(self, obs) -> np.ndarray:
+        vec, pts, mask = self.adapt(obs)
+        t = lambda a: torch.as_tensor(a).unsqueeze(0)  # noqa: E731
+        est = self.estimator.predict(t(vec), t(pts), t(mask))[0].numpy()
+        return task_state_from_estimate(est, obs["tcp_pose"], self.version)
+
+    def act(self, obs) -> np.ndarray:
+        self.last_estimate = self.estimate(obs)
+        state = {k: obs[k] for k in self.teacher_adapt.keys if k != "task"}
+        state["task"] = self.last_estimate
+        vec = self.teacher_adapt(state)[0]
+        return to_env_action(self.teacher.act(vec, deterministic=True), self.low, self.high)
+
+
+class StateLabelled:
+    """Executes the teacher on the true state (share beta) or the composite, with noise;
+    records the true estimate target of every visited state."""
+
+    def __init__(self, composite: EstimatedStatePolicy, beta: float, noise: float, rng):
+        self.composite, self.beta, self.noise, self.rng = composite, beta, noise, rng
+        self.labels: list[np.ndarray] = []
+
+    def reset(self, env) -> None:
+        self.base = env.unwrapped
+        self.composite.reset(env)
+        self.teacher_acts = bool(self.rng.uniform() < self.beta)
+
+    def act(self, obs) -> np.ndarray:
+        self.labels.append(true_estimate_target(self.base))
+        c = self.composite
+        if self.teacher_acts:
+            vec = c.teacher_adapt(self.base.state_observation(c.version))[0]
+            a = to_env_action(c.teacher.act(vec, deterministic=True), c.low, c.high)
+        else:
+            a = c.act(obs)
+        return np.clip(a + self.noise * self.rng.normal(size=a.shape), -1, 1).astype(np.float32)
+
+
+def fit_estimator(est: TaskStateEstimator, data: dict, targets: np.ndarray, updates: int, batch_size: int, rng,
+                  opt) -> float:
+    """``updates`` Adam steps of the estimator on minibatches of (observation, true target)."""
+    t = {k: torch.as_tensor(v) for k, v in data.items()}
+    y, loss = torch.as_tensor(targets), torch.zeros(())
+    for _ in range(updates):
+        idx = torch.as_tensor(rng.integers(0, len(y), size=batch_size))
+        loss = estimate_loss(est, t["obs"][idx], t["points"][idx], t["mask"][idx], y[idx])
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    return float(loss.detach())
+
+
+ERROR_KEYS = ("target_err_m", "anchor_err_m", "progress_err")
+
+
+def target_error(est: TaskStateEstimator, data: dict, targets: np.ndarray) -> dict:
+    """Medians over frames of the estimate's errors: target point (m), anchor (m), progress."""
+    with torch.no_grad():
+        p = est.predict(*(torch.as_tensor(data[k]) for k in ("obs", "points", "mask"))).numpy()
+    return dict(target_err_m=float(np.median(np.linalg.norm(p[:, 0:3] - targets[:, 0:3], axis=1))),
+                anchor_err_m=float(np.median(np.linalg.norm(p[:, 12:15] - targets[:, 12:15], axis=1))),
+                progress_err=float(np.median(np.abs(p[:, 16] - targets[:, 16]))))
+
+
+def save_estimated_policy(path: Path, cfg, est: TaskStateEstimator, teacher_file: str, provenance: dict) -> None:
+    """A deployable file: the camera's config, the estimator, and the teacher's own policy file."""
+    save_checkpoint(Path(path), dict(
+        kind=POLICY_KIND, config=asdict(cfg), provenance=provenance,
+        estimator=dict(weights=est.state_dict(), flat_dim=est.flat_dim, point_dim=est.point_dim,
+                       target_class=est.target_class),
+        teacher=torch.load(teacher_file, map_location="cpu", weights_only=False)))
+
+
+def load_estimated_policy(path: str | Path):
+    """(the camera's TrainConfig, EstimatedStatePolicy) of a file ``save_estimated_policy`` wrote."""
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
+        raise ValueError(f"{path} is not an estimated-state policy file")
+    e = state["estimator"]
+    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"])
+    est.load_state_dict(e["weights"])
+    est.eval()
+    teacher_cfg, teacher = agent_from_state(state["teacher"], f"{path}'s teacher")
+    return train_config_from_dict(state["config"], saved=True), EstimatedStatePolicy(teacher, teacher_cfg, est)
+
+
+def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool = True) -> dict:
+    """``run_distill`` for ``cfg.predict == 'state'``: estimator.pt-style policy.pt (the best
+    iteration on validation), progress.csv, distill.json and a resumable checkpoint.pt."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    commit = git_commit()
+    teacher_cfg, teacher = load_agent(cfg.teacher)
+    if teacher_cfg.obs != "state":
+        raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
+    seed_everything(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    # the camera's run config (its agent section only validates: the teacher's networks act)
+    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, seed=cfg.seed, keep_best=False, demos=None,
+                 bc_steps=0, critic_warmup=0, init_policy=None,
+                 agent=replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto"))
+    env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, sc.val_split)
+    adapt = ObsAdapter(env.observation_space)
+    env.reset(seed=cfg.seed)
+    target_class = PART_ID[env.unwrapped.scene.obj.target_part]
+    est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class)
+    opt = torch.optim.Adam(est.parameters(), lr=cfg.lr)
+    data = {k: [] for k in ("obs", "points", "mask")}
+    labels, history, best, t0, start, commits = [], [], None, time.perf_counter(), 0, [commit]
+    if resume is not None:
+        data = {k: list(v) for k, v in resume["data"].items()}
+        labels, history, best = list(resume["labels"]), resume["history"], resume["best"]
+        est.load_state_dict(resume["estimator"])
+        opt.load_state_dict(resume["opt"])
+        rng.bit_generator.state = resume["rng"]
+        torch.set_rng_state(resume["torch_rng"])
+        start, commits = len(history), resume["commits"] + ([commit] if commit not in resume["commits"] else [])
+        t0 -= history[-1]["wall_s"]
+    composite = EstimatedStatePolicy(teacher, teacher_cfg, est, adapt)
+    for it in range(start, cfg.iterations):
+        policy = StateLabelled(composite, cfg.beta**it, cfg.noise, rng)
+        n_before = len(labels)
+
+        def record(o, a, r, nxt, term, info):
+            for k, v in zip(data, adapt(o)):
+                data[k].append(v)
+
+        est.eval()
+        succ = [run_episode(env, policy, seed=int(rng.integers(2**31)), on_step=record).success
+                for _ in tqdm(range(cfg.episodes_of(it)), desc=f"estimate {sc.task} it{it}", unit="ep",
+                              disable=not progress)]
+        labels.extend(policy.labels)
+        arrays = {k: np.stack(v) for k, v in data.items()}
+        y = np.stack(labels).astype(np.float32)
+        new = {k: v[n_before:] for k, v in arrays.items()}
+        # on frames not yet fitted: the estimate's error where the composite now drives
+        before = target_error(est, new, y[n_before:]) if it > 0 else dict.fromkeys(ERROR_KEYS, float("nan"))
+        if it == 0:
+            est.set_normalisation(arrays["obs"], arrays["points"], arrays["mask"], y)
+        updates = max(cfg.min_updates, math.ceil(cfg.epochs * len(y) / cfg.batch_size))
+        est.train()
+        loss = fit_estimator(est, arrays, y, updates, cfg.batch_size, rng, opt)
+        est.eval()
+        fitted = target_error(est, arrays, y)
+        val = evaluate(composite, val_env, cfg.val_episodes, seed=VALIDATION_SEED)
+        key = record_iteration(history, it, len(y), succ, loss, val, t0, progress)
+        history[-1].update({f"fit_{k}": v for k, v in fitted.items()}, **{f"new_{k}": v for k, v in before.items()})
+        if progress:
+            tqdm.write(f"  estimate error: fitted {fitted}, on the new frames before fitting {before}")
+        if best is None or key > best[0]:
+            best = (key, it)
+            save_estimated_policy(out / "policy.pt", sc, est, cfg.teacher, dict(
+                run=str(out), git_commit=commit, method="distill-state", teacher=str(cfg.teacher), iteration=it,
+                validation=val, note=f"teacher on the camera's task-state estimate, iteration {it} of {cfg.iterations}"))
+        save_checkpoint(out / "checkpoint.pt", dict(
+            config=asdict(cfg), data=arrays, labels=y, history=history, best=best, commits=commits,
+            agent={}, estimator=est.state_dict(), opt=opt.state_dict(), rng=rng.bit_generator.state,
+            torch_rng=torch.get_rng_state()))
+        atomic_write_json(out / "distill.json", dict(config=asdict(cfg), git_commit=commits[0],
+                                                     resumed_commits=commits[1:], best_iteration=best[1],
+                                                     history=history))
+        atomic_write_csv(out / "progress.csv", history)
+    return dict(out=str(out), best_iteration=best[1], history=history)

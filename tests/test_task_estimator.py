@@ -1,0 +1,93 @@
+"""The state route of issue 12: the camera estimates the teacher's task state, the teacher
+acts on the estimate. The geometry must map back exactly, the estimator's offsets must be
+the target part's centroid, and a run must write a policy file that acts on camera input
+alone and resumes where it stopped."""
+
+import numpy as np
+import pytest
+import torch
+
+from csac_arm.envs import make_env
+from csac_arm.envs.objects import PART_CLASSES, PART_ID
+from csac_arm.perception.task_estimator import ESTIMATE_DIM, TaskStateEstimator, task_state_from_estimate, true_estimate_target
+from csac_arm.rl.distill import DistillConfig, run_distill
+from csac_arm.rl.export import POLICIES_DIR
+
+
+@pytest.mark.parametrize("task", ["open-door", "open-drawer", "turn-valve"])
+@pytest.mark.parametrize("version", [1, 2])
+def test_true_estimate_maps_back_to_the_task_state(task, version):
+    env = make_env(task, obs_mode="state", obs_version=version)
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(1)
+    for _ in range(6):
+        obs, *_ = env.step(rng.uniform(-1, 1, 8))
+    est = true_estimate_target(env.unwrapped)
+    assert est.shape == (ESTIMATE_DIM,)
+    got = task_state_from_estimate(est, obs["tcp_pose"], version)
+    np.testing.assert_allclose(got, obs["task"], atol=2e-5)
+
+
+def test_estimator_offsets_its_positions_by_the_target_parts_centroid():
+    c = len(PART_CLASSES)
+    handle = PART_ID["handle"]
+    est = TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=handle)
+    pts = torch.zeros(2, 6, 3 + c)
+    pts[:, :3, :3] = torch.tensor([[0.1, 0.2, 0.3], [0.3, 0.2, 0.1], [0.2, 0.2, 0.2]])
+    pts[:, :3, 3 + handle] = 1.0
+    pts[:, 3:, :3] = 5.0  # another part's points, and masked ones, never count
+    pts[:, 3:5, 3 + PART_ID["door"]] = 1.0
+    mask = torch.ones(2, 6, dtype=torch.bool)
+    mask[1, :3] = False  # no handle in view: zero offset
+    off = est.offset(pts, mask)
+    np.testing.assert_allclose(off[0, 0:3], [0.2, 0.2, 0.2], atol=1e-6)
+    np.testing.assert_allclose(off[0, 12:15], [0.2, 0.2, 0.2], atol=1e-6)
+    assert off[0, 3:12].abs().max() == 0 and off[1].abs().max() == 0
+    with torch.no_grad():
+        est.out.weight.zero_(), est.out.bias.zero_()
+        est.y_mean.fill_(0.5)
+    np.testing.assert_allclose(est.predict(torch.zeros(2, 4), pts, mask), 0.5 + off, atol=1e-6)
+    with pytest.raises(ValueError, match="target_class"):
+        TaskStateEstimator(4, 3 + c, target_class=c)
+
+
+def test_predict_must_be_known():
+    with pytest.raises(ValueError, match="predict"):
+        DistillConfig(teacher="x.pt", predict="reward")
+    with pytest.raises(ValueError, match="centroids"):
+        DistillConfig(teacher="x.pt", predict="state", centroids=True)
+
+
+def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch):
+    import csac_arm.rl.estimate as estimate
+
+    cfg = DistillConfig(teacher=str(POLICIES_DIR / "open-drawer.pt"), obs="points-gt", predict="state",
+                        iterations=2, episodes=1, val_episodes=1, min_updates=20, epochs=1)
+    fit, calls = estimate.fit_estimator, []
+
+    def stop_second(*a, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return fit(*a, **kw)
+
+    monkeypatch.setattr(estimate, "fit_estimator", stop_second)
+    with pytest.raises(KeyboardInterrupt):
+        run_distill(cfg, tmp_path)
+    monkeypatch.setattr(estimate, "fit_estimator", fit)
+    res = run_distill(cfg, tmp_path)  # resumes at iteration 1
+    assert [r["iteration"] for r in res["history"]] == [0, 1]
+    assert np.isnan(res["history"][0]["new_target_err_m"]) and res["history"][1]["new_target_err_m"] > 0
+    cam_cfg, policy = estimate.load_estimated_policy(tmp_path / "policy.pt")
+    assert cam_cfg.obs == "points-gt"
+    from csac_arm.rl.env_factory import make_env_for
+
+    env = make_env_for(cam_cfg, "test")
+    obs, _ = env.reset(seed=0)
+    assert "task" not in obs  # the policy reads the camera and proprioception only
+    policy.reset(env)
+    a = policy.act(obs)
+    assert a.shape == (8,) and np.all(np.abs(a) <= 1)
+    assert policy.last_estimate.shape == (19,)
+    with pytest.raises(ValueError, match="estimated-state"):
+        estimate.load_estimated_policy(POLICIES_DIR / "open-drawer.pt")
