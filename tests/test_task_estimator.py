@@ -91,3 +91,13 @@ def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch)
     assert policy.last_estimate.shape == (19,)
     with pytest.raises(ValueError, match="estimated-state"):
         estimate.load_estimated_policy(POLICIES_DIR / "open-drawer.pt")
+    # the product's evaluation reads it like any policy file; ONNX export says it cannot yet
+    from csac_arm.experiments.evaluate import evaluate_checkpoint
+    from csac_arm.rl.export import export_onnx
+
+    res = evaluate_checkpoint(tmp_path / "policy.pt", episodes=1, split="test")
+    assert res["policy_kind"] == "estimated-state" and res["eval_episodes"] == 1 and 0 <= res["success_rate"] <= 1
+    with pytest.raises(ValueError, match="no stochastic policy"):
+        evaluate_checkpoint(tmp_path / "policy.pt", episodes=1, deterministic=False)
+    with pytest.raises(ValueError, match="camera estimate"):
+        export_onnx(tmp_path / "policy.pt", tmp_path / "p.onnx")

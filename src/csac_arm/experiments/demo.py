@@ -16,10 +16,10 @@ import numpy as np
 
 from ..common.io import atomic_write_bytes, atomic_write_json
 from ..envs import TASK_NAMES
-from ..rl.checkpoint import load_agent
 from ..rl.env_factory import make_env_for
 from ..rl.export import POLICIES_DIR
-from ..rl.rollout import evaluate_policy
+from ..rl.policy_file import load_policy
+from ..rl.rollout import evaluate
 from .oracle_eval import evaluate_oracle
 from .tables import PERCENT, format_table
 from .video import VideoRecorder
@@ -33,12 +33,12 @@ def rollout_policy(policy_file: Path, episodes: int, seed: int, video: Path | No
                    objects: tuple[str, ...] = ()) -> dict:
     """The shipped policy's metrics on ``episodes`` held-out episodes (or on the custom
     ``objects``), and its video."""
-    cfg, agent = load_agent(policy_file)
+    cfg, policy = load_policy(policy_file)
     if cfg.obs.endswith("-frozen"):
         raise ValueError(f"{policy_file}: the demo runs state or point-cloud policies; this one uses {cfg.obs!r}")
     env = make_env_for(cfg, "test", render_mode="rgb_array" if video else None, objects=objects)
     recorder = VideoRecorder(env, video_episodes) if video else None
-    res = evaluate_policy(agent, env, None, episodes, seed=seed, per_episode=True, on_step=recorder)
+    res = evaluate(policy, env, episodes, seed=seed, per_episode=True, on_step=recorder)
     env.close()
     if recorder is not None:
         recorder.write(video)

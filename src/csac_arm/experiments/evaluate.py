@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from ..rl.checkpoint import load_agent
 from ..rl.env_factory import make_env_for
-from ..rl.rollout import evaluate_policy
+from ..rl.policy_file import load_policy, policy_kind
+from ..rl.rollout import evaluate
 from .tables import PERCENT
 
 COLUMNS = (("policy", "name", ""), ("success", "success_rate", PERCENT), ("steps to success", "steps_to_success", ".1f"),
@@ -27,12 +27,12 @@ def evaluate_checkpoint(checkpoint: str | Path, episodes: int = 50, split: str =
     ``CameraPerturbation``) degrades a camera policy's frames."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
-    cfg, agent = load_agent(checkpoint)
+    cfg, policy = load_policy(checkpoint, deterministic)
     if objects:
         cfg = replace(cfg, objects=tuple(str(o) for o in objects))
-    res = evaluate_policy(agent, make_env_for(cfg, split, perturb=perturb), None, episodes, seed=seed, per_episode=per_episode,
-                          deterministic=deterministic)
-    res.update(checkpoint=str(checkpoint), task=cfg.task, method=cfg.agent.method, obs=cfg.obs,
+    res = evaluate(policy, make_env_for(cfg, split, perturb=perturb), episodes, seed=seed, per_episode=per_episode)
+    res.update(checkpoint=str(checkpoint), policy_kind=policy_kind(checkpoint), task=cfg.task, method=cfg.agent.method,
+               obs=cfg.obs,
                control_mode=cfg.control_mode, train_steps=cfg.steps, split=split, eval_episodes=episodes,
                deterministic=deterministic, objects=list(cfg.objects),
                perturb=asdict(perturb) if perturb is not None else None)

@@ -24,6 +24,14 @@ from .checkpoint import load_agent, save_policy
 from .env_factory import make_env_for
 
 
+def _agent_only(path, what: str) -> None:
+    from .policy_file import policy_kind
+
+    if policy_kind(path) != "agent":
+        raise ValueError(f"{path} is a teacher acting on a camera estimate of its state; {what} is written only "
+                         f"for an agent's actor so far (copy the file itself to deploy it)")
+
+
 class DeployedPolicy(nn.Module):
     """obs (B, D) [, points (B, N, F), mask (B, N)] -> action (B, A) in the env's action box."""
 
@@ -49,6 +57,7 @@ class DeployedPolicy(nn.Module):
 
 def export_onnx(checkpoint: str | Path, onnx_path: str | Path) -> dict:
     """Write ``onnx_path`` and ``<onnx_path>.json`` (the spec); returns the spec."""
+    _agent_only(checkpoint, "an ONNX graph")
     cfg, agent = load_agent(checkpoint)
     env = make_env_for(cfg, "test")
     space = env.observation_space
@@ -104,6 +113,7 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     they came from (the run, its git commit, its final evaluation if any); no critics, no
     optimisers, no replay."""
     checkpoint = Path(checkpoint)
+    _agent_only(checkpoint, "a shipped policy file by ship_policy")
     run = checkpoint if checkpoint.is_dir() else checkpoint.parent
     cfg, agent = load_agent(checkpoint)
     meta = json.loads((run / "config.json").read_text()) if (run / "config.json").exists() else {}
