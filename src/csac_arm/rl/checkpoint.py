@@ -114,6 +114,12 @@ def load_checkpoint(path: str | Path, device: str = "cpu") -> dict:
     return state
 
 
+def teacher_provenance(path: str | Path) -> dict:
+    """Where a policy file used as a teacher came from (its run, commit, step, evaluations)."""
+    prov = torch.load(path, map_location="cpu", weights_only=False).get("provenance", {})
+    return {k: v for k, v in prov.items() if k in ("run", "git_commit", "step", "note", "validation", "final_eval")}
+
+
 def agent_dims(agent: Agent) -> dict:
     return dict(obs_dim=agent.obs_dim, act_dim=agent.act_dim,
                 points_shape=list(agent.points_shape) if agent.points_shape else None)

@@ -34,7 +34,7 @@ from ..common.seeding import seed_everything
 from ..envs import make_env
 from .agent import Agent
 from .buffer import ObsAdapter
-from .checkpoint import git_commit, load_agent, load_checkpoint, save_checkpoint, save_policy
+from .checkpoint import git_commit, load_agent, load_checkpoint, save_checkpoint, save_policy, teacher_provenance
 from .config import POINT_OBS, VALIDATION_SEED, TrainConfig
 from .dagger import record_iteration
 from .env_factory import make_env_for
@@ -172,9 +172,7 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher = load_agent(cfg.teacher)
-    teacher_prov = torch.load(cfg.teacher, map_location="cpu", weights_only=False).get("provenance", {})
-    teacher_prov = {k: v for k, v in teacher_prov.items() if k in ("run", "git_commit", "step", "note", "validation",
-                                                                   "final_eval")}
+    teacher_prov = teacher_provenance(cfg.teacher)
     if teacher_cfg.obs != "state":
         raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
     seed_everything(cfg.seed)

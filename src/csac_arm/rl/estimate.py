@@ -27,7 +27,7 @@ from ..envs import make_env
 from ..envs.objects import PART_ID
 from ..perception.task_estimator import TaskStateEstimator, estimate_loss, task_state_from_estimate, true_estimate_target
 from .buffer import ObsAdapter
-from .checkpoint import agent_from_state, git_commit, load_agent, save_checkpoint
+from .checkpoint import agent_from_state, git_commit, load_agent, save_checkpoint, teacher_provenance
 from .config import VALIDATION_SEED, train_config_from_dict
 from .dagger import record_iteration
 from .env_factory import make_env_for
@@ -146,6 +146,7 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher = load_agent(cfg.teacher)
+    teacher_prov = teacher_provenance(cfg.teacher)
     if teacher_cfg.obs != "state":
         raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
     seed_everything(cfg.seed)
@@ -205,14 +206,15 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
         if best is None or key > best[0]:
             best = (key, it)
             save_estimated_policy(out / "policy.pt", sc, est, cfg.teacher, dict(
-                run=str(out), git_commit=commit, method="distill-state", teacher=str(cfg.teacher), iteration=it,
+                run=str(out), git_commit=commit, method="distill-state", teacher=str(cfg.teacher),
+                teacher_provenance=teacher_prov, iteration=it,
                 validation=val, note=f"teacher on the camera's task-state estimate, iteration {it} of {cfg.iterations}"))
         save_checkpoint(out / "checkpoint.pt", dict(
             config=asdict(cfg), data=arrays, labels=y, history=history, best=best, commits=commits,
             agent={}, estimator=est.state_dict(), opt=opt.state_dict(), rng=rng.bit_generator.state,
             torch_rng=torch.get_rng_state()))
         atomic_write_json(out / "distill.json", dict(config=asdict(cfg), git_commit=commits[0],
-                                                     resumed_commits=commits[1:], best_iteration=best[1],
-                                                     history=history))
+                                                     resumed_commits=commits[1:], teacher=teacher_prov,
+                                                     best_iteration=best[1], history=history))
         atomic_write_csv(out / "progress.csv", history)
     return dict(out=str(out), best_iteration=best[1], history=history)
