@@ -330,3 +330,35 @@ def test_k_passes_in_one_product_equal_the_classifier_per_pass():
         fast = mean_probs(model, trunk, reps, keep, flips, (36, 64))
     assert fast.shape == (1, 6, 36, 64)
     assert (fast - ref).abs().max() < 1e-6
+
+
+def test_command_names_the_target_drawer_among_alike_ones():
+    from dataclasses import replace
+
+    from csac_arm.perception.wrapper import MAX_ALIKE, target_command
+    from csac_arm.rl.config import TrainConfig
+    from csac_arm.rl.env_factory import make_env_for
+
+    cfg = TrainConfig(task="open-drawer", obs="points-gt", command=True)
+    env = make_env_for(cfg, "sample-wide")
+    seen = set()
+    for seed in range(12):
+        obs, _ = env.reset(seed=seed)
+        p = env.unwrapped.scene.obj.params
+        cmd = obs["command"]
+        assert env.observation_space["command"].contains(cmd)
+        assert cmd[:MAX_ALIKE].argmax() == p["target_index"] and cmd[MAX_ALIKE:].argmax() == p["n_drawers"] - 1
+        assert cmd.sum() == 2
+        seen.add(p["n_drawers"])
+    assert len(seen) > 1  # the split has cabinets of several drawer counts
+    assert "command" not in make_env_for(replace(cfg, command=False), "sample-wide").reset(seed=0)[0]
+    door = make_env_for(replace(cfg, task="open-door"), "test")
+    np.testing.assert_array_equal(door.reset(seed=0)[0]["command"], [1, 0, 0, 1, 0, 0])  # 1 of 1
+    with pytest.raises(ValueError, match="state policy"):
+        TrainConfig(task="open-drawer", obs="state", command=True)
+
+    class Obj:
+        name, params = "odd", {"target_index": 3, "n_drawers": 4}
+
+    with pytest.raises(ValueError, match="at most 3"):
+        target_command(Obj())

@@ -23,6 +23,20 @@ POINT_RANGE = 5.0  # metres: bound of the points' coordinates in the observation
 
 PROPRIO = ("qpos", "gripper", "tcp_pose", "qvel", "target_lead")
 """The env's observation entries a real robot has (the rest is the simulator's state)."""
+MAX_ALIKE = 3
+"""Most alike movable parts of one object a command distinguishes (the generator's drawers)."""
+
+
+def target_command(obj) -> np.ndarray:
+    """The operator's command (2 * MAX_ALIKE,): one-hot of the target's index among the
+    object's alike parts counted from the bottom, then one-hot of their count. A drawer
+    cabinet says which drawer; a door, a valve or a custom object is 1 of 1."""
+    k, n = int(obj.params.get("target_index", 0)), int(obj.params.get("n_drawers", 1))
+    if not 0 <= k < n <= MAX_ALIKE:
+        raise ValueError(f"object {obj.name}: target {k} of {n} alike parts; a command names one of at most {MAX_ALIKE}")
+    out = np.zeros(2 * MAX_ALIKE, np.float32)
+    out[k], out[MAX_ALIKE + n - 1] = 1.0, 1.0
+    return out
 
 
 class PartPointCloudWrapper(gym.ObservationWrapper):
@@ -33,12 +47,13 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
     ``tcp_pose`` and, at obs version 2, ``qvel`` and ``target_lead``); with an
     ``encoder`` (a frozen PointNet), ``feature`` (128,) instead of the points.
     ``seg_source``: 'gt' uses the simulator's masks (zero uncertainty); 'learned' runs the
-    segmenter with K-pass uncertainty.
+    segmenter with K-pass uncertainty. ``command``: also ``command`` (``target_command``),
+    which drawer the operator asks for.
     """
 
     def __init__(self, env: gym.Env, seg_source: str = "gt", sampler: SamplerConfig = SamplerConfig(),
                  segmenter: UncertainSegmenter | None = None, encoder: torch.nn.Module | None = None,
-                 seed: int = 0, perturb: CameraPerturbation = CameraPerturbation()):
+                 seed: int = 0, perturb: CameraPerturbation = CameraPerturbation(), command: bool = False):
         super().__init__(env)
         base = env.unwrapped
         if not isinstance(base, ArmTaskEnv) or base.obs_mode != "rgbd":
@@ -54,7 +69,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         if seg_source == "gt" and perturb.colour_shift:
             raise ValueError("colour_shift changes the RGB frames, which true masks ('points-gt') never read; "
                              "use it with the learned segmenter ('points')")
-        self.seg_source, self.segmenter, self.encoder = seg_source, segmenter, encoder
+        self.seg_source, self.segmenter, self.encoder, self.command = seg_source, segmenter, encoder, command
         self.sampler = PartPointSampler(sampler, seed=seed)
         self._seed = seed
         self.perturb = perturb
@@ -66,6 +81,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         n_pts, dim = self.sampler.out_shape
         keep = {k: v for k, v in env.observation_space.spaces.items() if k in PROPRIO}
         extra = {"part_present": spaces.Box(0.0, 1.0, shape=(len(sampler.parts),), dtype=np.float32)}
+        if command:
+            extra["command"] = spaces.Box(0.0, 1.0, shape=(2 * MAX_ALIKE,), dtype=np.float32)
         if encoder is None:
             extra["points"] = spaces.Box(-POINT_RANGE, POINT_RANGE, shape=(n_pts, dim), dtype=np.float32)
         else:
@@ -114,6 +131,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         feats, present = self.part_points(obs)
         out = {k: obs[k] for k in PROPRIO if k in obs}
         out["part_present"] = present
+        if self.command:
+            out["command"] = target_command(self.env.unwrapped.scene.obj)
         if self.encoder is None:
             out["points"] = feats
         else:

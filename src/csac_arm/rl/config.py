@@ -214,6 +214,11 @@ class TrainConfig:
     sampler: str = "fcua"
     """Point observations: the part point sampler, a name of ``perception.sampling.
     SAMPLER_VARIANTS`` (the paper's 'fcua', its two ablations, 'random', 'fps', 'uniform')."""
+    command: bool = False
+    """Point observations: the operator's command naming the target among alike parts
+    (``perception.wrapper.target_command``: a drawer's index from the bottom and the
+    cabinet's drawer count, one-hot). A state policy is told the target by its target point;
+    a camera sees two or three alike handles and nothing that says which to pull."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000
@@ -298,6 +303,8 @@ class TrainConfig:
             raise ValueError(f"unknown sampler {self.sampler!r}; known: {list(SAMPLER_VARIANTS)}")
         if self.num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        if self.command and self.obs == "state":
+            raise ValueError("command names the target for a camera policy; a state policy reads its target point")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
             raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
         if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
@@ -334,8 +341,8 @@ SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroid
                         "cost_action": "sampled", "cost_smoothing": 0.0}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
-SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua"}
-"""The same for TrainConfig (version 1's observation; the paper's sampler)."""
+SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False}
+"""The same for TrainConfig (version 1's observation; the paper's sampler; no command)."""
 
 
 def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:

@@ -41,7 +41,7 @@ from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
 
-SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action"}
+SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action", "command": False}
 """DistillConfig fields added after runs were saved, at the value those runs had (iteration 0
 as long as the others, the teacher's share halved each iteration), for checkpoints that predate them."""
 
@@ -85,6 +85,9 @@ class DistillConfig:
     """Validation episodes (deterministic student, sampled objects) after each iteration."""
     centroids: bool = False
     """The student's PointNet feature also carries the part centroids (``AgentConfig.point_centroids``)."""
+    command: bool = False
+    """The student also reads the operator's command naming the target drawer
+    (``TrainConfig.command``)."""
     predict: str = "action"
     """What the camera student learns: 'action' (it imitates the teacher's actions) or 'state'
     (it estimates the teacher's task state and the teacher acts on the estimate: ``rl.estimate``)."""
@@ -179,8 +182,8 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     rng = np.random.default_rng(cfg.seed)
     student_agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto",
                             point_centroids=cfg.centroids)
-    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, seed=cfg.seed, keep_best=False, demos=None,
-                 bc_steps=0, critic_warmup=0, init_policy=None, agent=student_agent)
+    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, command=cfg.command, seed=cfg.seed, keep_best=False,
+                 demos=None, bc_steps=0, critic_warmup=0, init_policy=None, agent=student_agent)
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, sc.val_split)
     adapt = ObsAdapter(env.observation_space)
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)

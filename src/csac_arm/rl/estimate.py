@@ -152,8 +152,8 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     # the camera's run config (its agent section only validates: the teacher's networks act)
-    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, seed=cfg.seed, keep_best=False, demos=None,
-                 bc_steps=0, critic_warmup=0, init_policy=None,
+    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, command=cfg.command, seed=cfg.seed, keep_best=False,
+                 demos=None, bc_steps=0, critic_warmup=0, init_policy=None,
                  agent=replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto"))
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, sc.val_split)
     adapt = ObsAdapter(env.observation_space)
