@@ -96,6 +96,14 @@ class DistillConfig:
         """Episodes collected in ``iteration``: ``teacher_episodes`` for iteration 0 where set."""
         return self.teacher_episodes if iteration == 0 and self.teacher_episodes is not None else self.episodes
 
+    def student_config(self, teacher_cfg: TrainConfig) -> TrainConfig:
+        """The camera student's run config: the teacher's, observing ``obs`` (the agent
+        section of a state student validates only: its teacher's networks act)."""
+        agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto",
+                        point_centroids=self.centroids)
+        return replace(teacher_cfg, obs=self.obs, sampler=self.sampler, command=self.command, seed=self.seed,
+                       keep_best=False, demos=None, bc_steps=0, critic_warmup=0, init_policy=None, agent=agent)
+
     def __post_init__(self):
         if self.obs not in POINT_OBS:
             raise ValueError(f"the student's obs must be one of {POINT_OBS}, got {self.obs!r}")
@@ -161,6 +169,14 @@ def regress(agent: Agent, data: dict, labels: np.ndarray, updates: int, batch_si
     return float(mse.detach())
 
 
+def load_teacher(path: str) -> tuple[TrainConfig, Agent, dict]:
+    """(config, agent, provenance) of a teacher's policy file; it must read the state."""
+    teacher_cfg, teacher = load_agent(path)
+    if teacher_cfg.obs != "state":
+        raise ValueError(f"the teacher {path} must read the state observation; it reads {teacher_cfg.obs!r}")
+    return teacher_cfg, teacher, teacher_provenance(path)
+
+
 def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> dict:
     """Distil ``cfg.teacher`` into a point-cloud student in ``out``: policy.pt (the best
     iteration on validation, the shipped policy format), progress.csv and distill.json.
@@ -174,16 +190,10 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
         return run_state_distill(cfg, out, resume, progress)
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
-    teacher_cfg, teacher = load_agent(cfg.teacher)
-    teacher_prov = teacher_provenance(cfg.teacher)
-    if teacher_cfg.obs != "state":
-        raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
+    teacher_cfg, teacher, teacher_prov = load_teacher(cfg.teacher)
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    student_agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto",
-                            point_centroids=cfg.centroids)
-    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, command=cfg.command, seed=cfg.seed, keep_best=False,
-                 demos=None, bc_steps=0, critic_warmup=0, init_policy=None, agent=student_agent)
+    sc = cfg.student_config(teacher_cfg)
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, sc.val_split)
     adapt = ObsAdapter(env.observation_space)
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)

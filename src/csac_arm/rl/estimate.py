@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +27,10 @@ from ..envs import make_env
 from ..envs.objects import PART_ID
 from ..perception.task_estimator import TaskStateEstimator, estimate_loss, task_state_from_estimate, true_estimate_target
 from .buffer import ObsAdapter
-from .checkpoint import agent_from_state, git_commit, load_agent, save_checkpoint, teacher_provenance
+from .checkpoint import agent_from_state, git_commit, save_checkpoint
 from .config import VALIDATION_SEED, train_config_from_dict
 from .dagger import record_iteration
+from .distill import load_teacher
 from .env_factory import make_env_for
 from .rollout import evaluate, run_episode, to_env_action
 
@@ -145,16 +146,10 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
-    teacher_cfg, teacher = load_agent(cfg.teacher)
-    teacher_prov = teacher_provenance(cfg.teacher)
-    if teacher_cfg.obs != "state":
-        raise ValueError(f"the teacher {cfg.teacher} must read the state observation; it reads {teacher_cfg.obs!r}")
+    teacher_cfg, teacher, teacher_prov = load_teacher(cfg.teacher)
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    # the camera's run config (its agent section only validates: the teacher's networks act)
-    sc = replace(teacher_cfg, obs=cfg.obs, sampler=cfg.sampler, command=cfg.command, seed=cfg.seed, keep_best=False,
-                 demos=None, bc_steps=0, critic_warmup=0, init_policy=None,
-                 agent=replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto"))
+    sc = cfg.student_config(teacher_cfg)
     env, val_env = make_env_for(sc, sc.train_split), make_env_for(sc, sc.val_split)
     adapt = ObsAdapter(env.observation_space)
     env.reset(seed=cfg.seed)
