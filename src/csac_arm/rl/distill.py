@@ -169,6 +169,20 @@ def regress(agent: Agent, data: dict, labels: np.ndarray, updates: int, batch_si
     return float(mse.detach())
 
 
+def loop_state(resume: dict | None, rng, opt, commit: str):
+    """(data, labels, history, best, t0, first iteration, commits) of a new run, or of the
+    checkpoint ``resume`` (whose optimiser and random streams are restored into ``opt``, ``rng``)."""
+    if resume is None:
+        return {k: [] for k in ("obs", "points", "mask")}, [], [], None, time.perf_counter(), 0, [commit]
+    opt.load_state_dict(resume["opt"])
+    rng.bit_generator.state = resume["rng"]
+    torch.set_rng_state(resume["torch_rng"])
+    history = resume["history"]
+    commits = resume["commits"] + ([commit] if commit not in resume["commits"] else [])
+    return ({k: list(v) for k, v in resume["data"].items()}, list(resume["labels"]), history, resume["best"],
+            time.perf_counter() - history[-1]["wall_s"], len(history), commits)
+
+
 def load_teacher(path: str) -> tuple[TrainConfig, Agent, dict]:
     """(config, agent, provenance) of a teacher's policy file; it must read the state."""
     teacher_cfg, teacher = load_agent(path)
@@ -198,18 +212,10 @@ def run_distill(cfg: DistillConfig, out: str | Path, progress: bool = True) -> d
     adapt = ObsAdapter(env.observation_space)
     agent = Agent(adapt.dim, int(env.action_space.shape[0]), sc.agent, adapt.points_shape, total_steps=sc.steps)
     opt = torch.optim.Adam(list(agent.actor.parameters()) + list(agent.encoder.parameters()), lr=cfg.lr)
-    data = {k: [] for k in ("obs", "points", "mask")}
-    labels, history, best, t0, start, commits = [], [], None, time.perf_counter(), 0, [commit]
+    data, labels, history, best, t0, start, commits = loop_state(resume, rng, opt, commit)
     if resume is not None:
-        data = {k: list(v) for k, v in resume["data"].items()}
-        labels, history, best = list(resume["labels"]), resume["history"], resume["best"]
         agent.actor.load_state_dict(resume["agent"]["actor"])
         agent.encoder.load_state_dict(resume["agent"]["encoder"])
-        opt.load_state_dict(resume["opt"])
-        rng.bit_generator.state = resume["rng"]
-        torch.set_rng_state(resume["torch_rng"])
-        start, commits = len(history), resume["commits"] + ([commit] if commit not in resume["commits"] else [])
-        t0 -= history[-1]["wall_s"]
     for it in range(start, cfg.iterations):
         policy = TeacherLabelled(teacher, teacher_cfg, AgentPolicy(agent, adapt), cfg.beta**it, cfg.noise, rng)
 

@@ -13,7 +13,6 @@ the teacher's own. Selection on validation episodes (fresh objects), never the t
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -30,7 +29,7 @@ from .buffer import ObsAdapter
 from .checkpoint import agent_from_state, git_commit, save_checkpoint
 from .config import VALIDATION_SEED, train_config_from_dict
 from .dagger import record_iteration
-from .distill import load_teacher
+from .distill import load_teacher, loop_state
 from .env_factory import make_env_for
 from .rollout import evaluate, run_episode, to_env_action
 
@@ -156,17 +155,9 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     target_class = PART_ID[env.unwrapped.scene.obj.target_part]
     est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class)
     opt = torch.optim.Adam(est.parameters(), lr=cfg.lr)
-    data = {k: [] for k in ("obs", "points", "mask")}
-    labels, history, best, t0, start, commits = [], [], None, time.perf_counter(), 0, [commit]
     if resume is not None:
-        data = {k: list(v) for k, v in resume["data"].items()}
-        labels, history, best = list(resume["labels"]), resume["history"], resume["best"]
         est.load_state_dict(resume["estimator"])
-        opt.load_state_dict(resume["opt"])
-        rng.bit_generator.state = resume["rng"]
-        torch.set_rng_state(resume["torch_rng"])
-        start, commits = len(history), resume["commits"] + ([commit] if commit not in resume["commits"] else [])
-        t0 -= history[-1]["wall_s"]
+    data, labels, history, best, t0, start, commits = loop_state(resume, rng, opt, commit)
     composite = EstimatedStatePolicy(teacher, teacher_cfg, est, adapt)
     for it in range(start, cfg.iterations):
         policy = StateLabelled(composite, cfg.beta**it, cfg.noise, rng)
