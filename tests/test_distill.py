@@ -68,6 +68,10 @@ def test_distill_writes_a_point_cloud_policy_and_resumes_where_it_stopped(tmp_pa
         run_distill(cfg, tmp_path)
     with pytest.raises(ValueError, match="other settings.*'noise': \\(0.1, 0.0\\)"):
         run_distill(replace(cfg, noise=0.0), tmp_path)
+    # a finished run asked for more iterations goes on from its last one
+    longer = run_distill(replace(cfg, iterations=3), tmp_path)["history"]
+    assert strip(longer[:2]) == strip(rows) and longer[2]["iteration"] == 2
+    assert longer[2]["samples"] > rows[1]["samples"]
     assert [r["iteration"] for r in rows] == [0, 1] and rows[1]["samples"] > rows[0]["samples"] > 0
     assert all(np.isfinite(r["mse"]) for r in rows)
     student_cfg, student = load_agent(tmp_path / "policy.pt")

@@ -355,7 +355,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                                             "ground-truth masks")
     p.add_argument("--sampler", default="fcua", choices=list(SAMPLER_VARIANTS),
                    help="the part point sampler (the paper's fcua, its ablations, the baselines)")
-    p.add_argument("--iterations", type=int, default=6)
+    p.add_argument("--iterations", type=int, default=6, help="DAgger iterations; more than a finished run in --out "
+                                                               "had extends it from its last iteration")
     p.add_argument("--episodes", type=int, default=30, help="episodes collected per iteration")
     p.add_argument("--teacher-episodes", type=int, default=None,
                    help="episodes of iteration 0, which the teacher executes (default: --episodes)")

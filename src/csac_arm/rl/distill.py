@@ -259,11 +259,14 @@ def _resume_state(cfg: DistillConfig, out: Path) -> dict | None:
         raise ValueError(f"{out} already holds a distillation run without a checkpoint to resume; use another --out")
     state = load_checkpoint(ckpt)
     saved = {**SAVED_DISTILL_DEFAULTS, **state.get("config", {})}
-    if saved != asdict(cfg):
-        diff = {k: (saved.get(k), v) for k, v in asdict(cfg).items() if saved.get(k) != v}
+    # more iterations than the saved run asked for extend it: DAgger's later iterations only
+    # add data, so a run that stopped improving too early can go on where it ended
+    diff = {k: (saved.get(k), v) for k, v in asdict(cfg).items() if saved.get(k) != v and k != "iterations"}
+    if diff:
         raise ValueError(f"{out} holds a distillation run with other settings (saved, asked): {diff}; "
                          f"use another --out")
-    if len(state["history"]) >= cfg.iterations:
-        raise ValueError(f"{out} already holds a finished distillation run ({cfg.iterations} iterations); "
-                         f"use another --out")
+    done = len(state["history"])
+    if done >= cfg.iterations:
+        raise ValueError(f"{out} already holds a finished distillation run ({done} iterations); "
+                         f"pass --iterations above {done} to extend it, or use another --out")
     return state
