@@ -28,6 +28,27 @@ def test_true_estimate_maps_back_to_the_task_state(task, version):
     np.testing.assert_allclose(got, obs["task"], atol=2e-5)
 
 
+def test_torch_frame_change_matches_numpy_on_any_rotation():
+    import torch
+
+    from csac_arm.perception.task_estimator import task_state_from_estimate_t
+
+    rng = np.random.default_rng(0)
+    est = rng.normal(size=(64, 18)).astype(np.float32)
+    pose = np.concatenate([rng.normal(size=(64, 3)), rng.normal(size=(64, 4))], 1).astype(np.float32)
+    pose[:, 3:] /= np.linalg.norm(pose[:, 3:], axis=1, keepdims=True)
+    est[0, 3:9] = [-1, 0, 0, 0, -1, 0]  # half turns about each axis: the pivots other than w
+    est[1, 3:9] = [1, 0, 0, 0, -1, 0]
+    est[2, 3:9] = [-1, 0, 0, 0, 1, 0]
+    pose[:3, 3:] = [1, 0, 0, 0]
+    got = task_state_from_estimate_t(torch.as_tensor(est), torch.as_tensor(pose)).numpy()
+    for e, p, g in zip(est, pose, got):
+        want = task_state_from_estimate(e, p)
+        q, wq = g[3:7], want[3:7]
+        assert min(np.abs(q - wq).max(), np.abs(q + wq).max()) < 1e-4  # w = 0 leaves the sign free
+        np.testing.assert_allclose(np.delete(g, range(3, 7)), np.delete(want, range(3, 7)), atol=1e-4)
+
+
 def test_estimator_offsets_its_positions_by_the_target_parts_centroid():
     c = len(PART_CLASSES)
     handle = PART_ID["handle"]
@@ -99,5 +120,21 @@ def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch)
     assert res["policy_kind"] == "estimated-state" and res["eval_episodes"] == 1 and 0 <= res["success_rate"] <= 1
     with pytest.raises(ValueError, match="no stochastic policy"):
         evaluate_checkpoint(tmp_path / "policy.pt", episodes=1, deterministic=False)
+    # one ONNX graph (estimator, frame change, teacher's actor) acts as the PyTorch policy
+    import onnxruntime as ort
+
+    from csac_arm.rl.buffer import ObsAdapter
+    from csac_arm.rl.export import flat_obs
+
+    spec = export_onnx(tmp_path / "policy.pt", tmp_path / "p.onnx")
+    assert set(spec["inputs"]) == {"obs", "points", "mask"} and "teacher" in spec["method"]
+    sess, adapt = ort.InferenceSession(str(tmp_path / "p.onnx")), ObsAdapter(env.observation_space)
+    for _ in range(3):
+        _, pts, mask = adapt(obs)
+        out = sess.run(None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
+        ref = policy.act(obs)
+        np.testing.assert_allclose(out, ref, atol=1e-4)
+        obs = env.step(ref)[0]
     with pytest.raises(ValueError, match="camera estimate"):
-        export_onnx(tmp_path / "policy.pt", tmp_path / "p.onnx")
+        from csac_arm.rl.export import ship_policy
+        ship_policy(tmp_path / "policy.pt", tmp_path / "shipped.pt")

@@ -72,6 +72,54 @@ def task_state_from_estimate(est: np.ndarray, tcp_pose: np.ndarray, obs_version:
     return np.concatenate(parts).astype(np.float32)
 
 
+def _quat_to_mat_t(q: torch.Tensor) -> torch.Tensor:
+    """(B, 4) quaternions (w, x, y, z) -> (B, 3, 3) rotations."""
+    w, x, y, z = (q / q.norm(dim=-1, keepdim=True)).unbind(-1)
+    rows = [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]
+    return torch.stack(rows, -1).reshape(-1, 3, 3)
+
+
+def _mat_to_quat_t(m: torch.Tensor) -> torch.Tensor:
+    """(B, 3, 3) rotations -> (B, 4) unit quaternions with w >= 0. Branch-free (an exported
+    graph has no data-dependent control flow): the four classic formulas, each exact where
+    its pivot is large, and the one with the largest pivot taken."""
+    m00, m01, m02 = m[:, 0, 0], m[:, 0, 1], m[:, 0, 2]
+    m10, m11, m12 = m[:, 1, 0], m[:, 1, 1], m[:, 1, 2]
+    m20, m21, m22 = m[:, 2, 0], m[:, 2, 1], m[:, 2, 2]
+    piv = torch.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], -1)
+    cand = torch.stack([
+        torch.stack([piv[:, 0], m21 - m12, m02 - m20, m10 - m01], -1),
+        torch.stack([m21 - m12, piv[:, 1], m01 + m10, m02 + m20], -1),
+        torch.stack([m02 - m20, m01 + m10, piv[:, 2], m12 + m21], -1),
+        torch.stack([m10 - m01, m02 + m20, m12 + m21, piv[:, 3]], -1)], 1)  # (B, 4 formulas, 4)
+    pick = torch.nn.functional.one_hot(piv.argmax(-1), 4).to(m.dtype)
+    q = torch.einsum("bk,bkj->bj", pick, cand)
+    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    return torch.where(q[:, :1] < 0, -q, q)
+
+
+def _unit_t(v: torch.Tensor) -> torch.Tensor:
+    return v / v.norm(dim=-1, keepdim=True).clamp_min(1e-8)
+
+
+def task_state_from_estimate_t(est: torch.Tensor, tcp_pose: torch.Tensor, obs_version: int = 2) -> torch.Tensor:
+    """``task_state_from_estimate`` on batches of tensors (B, 18), (B, 7) -> (B, 16 or 19),
+    in operations an ONNX graph holds (the deployed estimated-state policy's)."""
+    t, rot = tcp_pose[:, :3], _quat_to_mat_t(tcp_pose[:, 3:7])
+    apply = lambda v: torch.einsum("bij,bj->bi", rot, v)  # noqa: E731
+    x = _unit_t(est[:, 3:6])
+    y = est[:, 6:9]
+    y = _unit_t(y - x * (x * y).sum(-1, keepdim=True))
+    grasp = torch.einsum("bij,bjk->bik", rot, torch.stack([x, y, torch.cross(x, y, dim=-1)], -1))
+    rel = apply(est[:, 0:3])
+    parts = [t + rel, _mat_to_quat_t(grasp), _unit_t(apply(est[:, 9:12])), t + apply(est[:, 12:15]), est[:, 15:18]]
+    if obs_version >= 2:
+        parts.append(rel)
+    return torch.cat(parts, -1)
+
+
 class TaskStateEstimator(nn.Module):
     """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18).
 
@@ -100,10 +148,10 @@ class TaskStateEstimator(nn.Module):
         """What ``predict`` adds to the de-normalised output (B, 18): the centroid on the
         target and anchor rows, zero elsewhere."""
         c = self.centroid(points, mask)
-        off = torch.zeros(len(c), ESTIMATE_DIM, dtype=c.dtype, device=c.device)
+        place = torch.zeros(3, ESTIMATE_DIM, dtype=c.dtype, device=c.device)  # (3, 18): centroid -> its rows
         for s in _OFFSET_FROM_CENTROID:
-            off[:, s] = c
-        return off
+            place[:, s] = torch.eye(3, dtype=c.dtype, device=c.device)
+        return c @ place
 
     def set_normalisation(self, flat: np.ndarray, points: np.ndarray, mask: np.ndarray, targets: np.ndarray) -> None:
         with torch.no_grad():

@@ -6,6 +6,9 @@ the action box). Runs with point clouds take ``points`` (1, N, F) and ``mask`` (
 well: with a shared encoder (obs 'points', 'points-gt') the PointNet is in the graph; with a
 frozen encoder ('-frozen' obs) the frozen PointNet is put in the graph too and computes the
 'feature' entry of the vector, so that the deployed model takes points, not features.
+A teacher acting on the camera's estimate of its task state (``rl.estimate``) exports as
+one graph too: the estimator (PointNet inside), the estimate mapped to the world frame with
+the tool pose from the vector, and the teacher's actor on the estimated task state.
 The spec JSON beside the model lists the inputs, the vector's layout and the action box.
 """
 
@@ -19,6 +22,7 @@ import torch
 from torch import nn
 
 from ..common.io import atomic_write_bytes, atomic_write_json
+from ..perception.task_estimator import task_state_from_estimate_t
 from .buffer import ObsAdapter
 from .checkpoint import load_agent, save_policy
 from .env_factory import make_env_for
@@ -29,7 +33,77 @@ def _agent_only(path, what: str) -> None:
 
     if policy_kind(path) != "agent":
         raise ValueError(f"{path} is a teacher acting on a camera estimate of its state; {what} is written only "
-                         f"for an agent's actor so far (copy the file itself to deploy it)")
+                         f"for an agent's actor (copy the file itself to deploy it)")
+
+
+def _layout(space, adapt: ObsAdapter) -> list[dict]:
+    """Where each observation entry sits in the flat 'obs' input."""
+    layout, offset = [], 0
+    keys = adapt.keys or ["obs"]
+    for k in keys:
+        n = int(np.prod(space[k].shape)) if adapt.keys else adapt.dim
+        layout.append(dict(key=k, offset=offset, size=n))
+        offset += n
+    return layout
+
+
+def _write_onnx(module: nn.Module, inputs: list[torch.Tensor], names: list[str], onnx_path: Path) -> None:
+    onnx_path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = onnx_path.with_name(onnx_path.name + ".tmp")
+    batch = torch.export.Dim("batch")
+    with torch.no_grad():
+        torch.onnx.export(module, tuple(inputs), str(tmp), input_names=names, output_names=["action"],
+                          dynamic_shapes=tuple({0: batch} for _ in inputs), dynamo=True)
+    atomic_write_bytes(onnx_path, tmp.read_bytes())
+    tmp.unlink()
+
+
+class DeployedEstimatedPolicy(nn.Module):
+    """obs (B, D), points (B, N, F), mask (B, N) -> action (B, A): the teacher's actor on the
+    task state that the estimator reads from the camera (``rl.estimate.EstimatedStatePolicy``)."""
+
+    def __init__(self, policy, layout: list[dict], low: np.ndarray, high: np.ndarray):
+        super().__init__()
+        self.estimator, self.actor, self.version = policy.estimator, policy.teacher.actor, policy.version
+        where = {e["key"]: (e["offset"], e["offset"] + e["size"]) for e in layout}
+        missing = [k for k in policy.teacher_adapt.keys if k != "task" and k not in where]
+        if missing or "tcp_pose" not in where:
+            raise ValueError(f"the camera observation lacks the teacher's entries {missing or ['tcp_pose']}")
+        self.tcp = where["tcp_pose"]
+        self.teacher_slots = [None if k == "task" else where[k] for k in policy.teacher_adapt.keys]
+        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
+        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        est = self.estimator(obs, points, mask) * self.estimator.y_std + self.estimator.y_mean \
+            + self.estimator.offset(points, mask)
+        task = task_state_from_estimate_t(est, obs[:, self.tcp[0]:self.tcp[1]], self.version)
+        vec = torch.cat([task if s is None else obs[:, s[0]:s[1]] for s in self.teacher_slots], dim=-1)
+        act = torch.tanh(self.actor.mean(self.actor.body(vec)))
+        return self.low + (act + 1.0) * 0.5 * (self.high - self.low)
+
+
+def _export_estimated(path: Path, onnx_path: Path) -> dict:
+    from .estimate import load_estimated_policy
+
+    cfg, policy = load_estimated_policy(path)
+    env = make_env_for(cfg, "test")
+    adapt = ObsAdapter(env.observation_space)
+    layout = _layout(env.observation_space, adapt)
+    module = DeployedEstimatedPolicy(policy, layout, env.action_space.low, env.action_space.high).eval()
+    inputs = [torch.zeros(2, adapt.dim), torch.zeros(2, *adapt.points_shape),
+              torch.ones(2, adapt.points_shape[0], dtype=torch.bool)]
+    names = ["obs", "points", "mask"]
+    _write_onnx(module, inputs, names, onnx_path)
+    teacher = policy.teacher.cfg
+    spec = dict(task=cfg.task, method=f"{teacher.method} teacher on the camera's task-state estimate", obs=cfg.obs,
+                control_mode=cfg.control_mode, inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)},
+                obs_layout=layout, note="'obs' is the observation dict's entries in this order, each flattened, "
+                                        "float32; 'mask' is part_present repeated per part's points",
+                action=dict(low=env.action_space.low.tolist(), high=env.action_space.high.tolist()),
+                checkpoint=str(path))
+    atomic_write_json(str(onnx_path) + ".json", spec)
+    return spec
 
 
 class DeployedPolicy(nn.Module):
@@ -57,17 +131,15 @@ class DeployedPolicy(nn.Module):
 
 def export_onnx(checkpoint: str | Path, onnx_path: str | Path) -> dict:
     """Write ``onnx_path`` and ``<onnx_path>.json`` (the spec); returns the spec."""
-    _agent_only(checkpoint, "an ONNX graph")
+    from .policy_file import policy_kind
+
+    if policy_kind(checkpoint) != "agent":
+        return _export_estimated(Path(checkpoint), Path(onnx_path))
     cfg, agent = load_agent(checkpoint)
     env = make_env_for(cfg, "test")
     space = env.observation_space
     adapt = ObsAdapter(space)
-    layout, offset = [], 0
-    keys = adapt.keys or ["obs"]
-    for k in keys:
-        n = int(np.prod(space[k].shape)) if adapt.keys else adapt.dim
-        layout.append(dict(key=k, offset=offset, size=n))
-        offset += n
+    layout = _layout(space, adapt)
     encoder, slot, shared = None, None, False
     if agent.encoder is not None:
         encoder, shared = agent.encoder, True
@@ -84,15 +156,7 @@ def export_onnx(checkpoint: str | Path, onnx_path: str | Path) -> dict:
         n_pts, n_feat = adapt.points_shape if shared else env.sampler.out_shape
         inputs += [torch.zeros(2, n_pts, n_feat), torch.ones(2, n_pts, dtype=torch.bool)]
         names += ["points", "mask"]
-    onnx_path = Path(onnx_path)
-    onnx_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = onnx_path.with_name(onnx_path.name + ".tmp")
-    batch = torch.export.Dim("batch")
-    with torch.no_grad():
-        torch.onnx.export(policy, tuple(inputs), str(tmp), input_names=names, output_names=["action"],
-                          dynamic_shapes=tuple({0: batch} for _ in inputs), dynamo=True)
-    atomic_write_bytes(onnx_path, tmp.read_bytes())
-    tmp.unlink()
+    _write_onnx(policy, inputs, names, Path(onnx_path))
     spec = dict(task=cfg.task, method=cfg.agent.method, obs=cfg.obs, control_mode=cfg.control_mode,
                 inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)},
                 obs_layout=[e for e in layout if not (slot and e["key"] == "feature")],
