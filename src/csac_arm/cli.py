@@ -70,7 +70,8 @@ def cmd_train_seg(args) -> int:
     from .perception.segmenter import SegmenterConfig
     from .perception.train_seg import SegTrainConfig, train_segmenter
 
-    seg = SegmenterConfig(width=args.width, in_channels=4 if args.rgbd else 3, decoder_channels=args.decoder_channels)
+    seg = SegmenterConfig(width=args.width, in_channels=4 if args.rgbd else 3, decoder_channels=args.decoder_channels,
+                          input_scale=args.input_scale)
     res = train_segmenter(args.data, args.out, seg, SegTrainConfig(epochs=args.epochs, batch_size=args.batch_size,
                                                                    lr=args.lr, seed=args.seed))
     last = res["history"][-1] if res["history"] else {}
@@ -448,6 +449,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--width", type=float, default=0.5, help="MobileNetV2 width multiplier")
     p.add_argument("--decoder-channels", type=int, default=32)
     p.add_argument("--rgbd", action="store_true", help="RGB-D input instead of RGB")
+    p.add_argument("--input-scale", type=float, default=0.5, help="frame resize before the network (1: full "
+                                                                  "resolution, 4x the compute; thin handles)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_train_seg)
     p = psub.add_parser("eval-seg", help="per-class IoU/F1 (micro), confusion matrix and predictions on held-out frames")

@@ -113,7 +113,7 @@ def target_errors(pred: np.ndarray, true: np.ndarray) -> dict:
 
 def pretrain_encoder(out: str | Path = DEFAULT_ENCODER, cfg: PretrainConfig = PretrainConfig(),
                      sampler: SamplerConfig = SamplerConfig(), progress: bool = True) -> dict:
-    torch.set_num_threads(2)
+    # threads: the process's (csac-arm --threads), so that it can share the cores with another job
     seed_everything(cfg.seed)
     t0 = time.perf_counter()
     train = collect("train", cfg.episodes, cfg, sampler, cfg.seed, progress)

@@ -47,8 +47,8 @@ class SegTrainConfig:
     class_weight_power: float = 0.25
     """Class weights freq^-power: 0.5 raised handle recall but cost handle IoU (false
     positives on doors and cabinets); 0.25 balances the two."""
-    threads: int = 2
-    """torch CPU threads."""
+    threads: int | None = None
+    """torch CPU threads; None keeps the process's (``csac-arm --threads``, default one per core)."""
 
 
 def augment(x: torch.Tensor, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor | None]:
@@ -86,7 +86,8 @@ def save_checkpoint(path: Path, model, opt, epoch: int, seg_cfg: SegmenterConfig
 def train_segmenter(data_dir: str | Path, out: str | Path, seg_cfg: SegmenterConfig = SegmenterConfig(),
                     cfg: SegTrainConfig = SegTrainConfig(), progress: bool = True) -> dict:
     """Train on ``data_dir/train``; checkpoint to ``out`` (resumes from it when present)."""
-    torch.set_num_threads(cfg.threads)
+    if cfg.threads is not None:
+        torch.set_num_threads(cfg.threads)
     seed_everything(cfg.seed)
     out = Path(out)
     data = load_shards(Path(data_dir) / "train")
@@ -161,7 +162,6 @@ def evaluate_segmenter(weights: str | Path, data_dir: str | Path, out_dir: str |
                        progress: bool = True, precision: str = "fp32") -> dict:
     """Metrics on ``data_dir/val`` (held-out instances); writes metrics JSON, confusion and prediction PNGs.
     ``precision`` 'bf16' runs the network under bfloat16 autocast (the accuracy check of that path)."""
-    torch.set_num_threads(2)
     model = load_segmenter(weights)
     data = load_shards(Path(data_dir) / "val")
     n, c = data["rgb"].shape[0], model.cfg.num_classes
