@@ -362,3 +362,26 @@ def test_command_names_the_target_drawer_among_alike_ones():
 
     with pytest.raises(ValueError, match="at most 3"):
         target_command(Obj())
+
+
+def test_a_run_names_its_segmenter_and_a_missing_one_is_a_clear_error(tmp_path):
+    import shutil
+
+    from csac_arm.perception import WEIGHTS_DIR
+    from csac_arm.perception.loading import DEFAULT_WEIGHTS, segmenter_path
+    from csac_arm.rl.config import TrainConfig
+    from csac_arm.rl.distill import DistillConfig
+    from csac_arm.rl.env_factory import make_env_for
+
+    assert segmenter_path("") == DEFAULT_WEIGHTS
+    assert segmenter_path("segmenter.pt") == WEIGHTS_DIR / "segmenter.pt"  # a shipped file by its name
+    mine = tmp_path / "mine.pt"
+    shutil.copy(DEFAULT_WEIGHTS, mine)
+    env = make_env_for(TrainConfig(task="turn-valve", obs="points", segmenter=str(mine)), "test")
+    assert env.reset(seed=0)[0]["part_present"].sum() > 0  # the given weights segment the valve
+    with pytest.raises(FileNotFoundError, match="nowhere.pt"):
+        make_env_for(TrainConfig(task="turn-valve", obs="points", segmenter="nowhere.pt"), "test")
+    with pytest.raises(ValueError, match="learned-mask"):
+        TrainConfig(obs="points-gt", segmenter="x.pt")
+    with pytest.raises(ValueError, match="learned masks"):
+        DistillConfig(teacher="t.pt", obs="points-gt", segmenter="x.pt")

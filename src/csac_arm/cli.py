@@ -160,9 +160,9 @@ def cmd_distill(args) -> int:
                         episodes=args.episodes, teacher_episodes=args.teacher_episodes, beta=args.beta,
                         noise=args.noise, epochs=args.epochs, min_updates=args.min_updates,
                         val_episodes=args.val_episodes, centroids=args.centroids, predict=args.predict,
-                        command=args.command)
+                        command=args.command, segmenter=args.segmenter)
     tag = (f"{args.obs}-{args.sampler}" + ("-c" if args.centroids else "") + ("-state" if args.predict == "state" else "")
-           + ("-cmd" if args.command else ""))
+           + ("-cmd" if args.command else "") + (f"-{Path(args.segmenter).stem}" if args.segmenter else ""))
     out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{tag}-s{args.seed}"
     res = run_distill(cfg, out)
     best = res["history"][res["best_iteration"]]
@@ -369,6 +369,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--val-episodes", type=int, default=20, help="validation episodes per iteration (sampled objects)")
     p.add_argument("--command", action="store_true", help="the student also reads which drawer the operator asks "
                    "for (its index from the bottom and the drawer count): the camera cannot tell alike handles apart")
+    p.add_argument("--segmenter", default="", help="--obs points: the segmenter's weights (a file, or the name of "
+                                                   "one in perception/weights/; default the shipped segmenter.pt)")
     p.add_argument("--predict", default="action", choices=["action", "state"],
                    help="action: the student imitates the teacher's actions; state: it estimates the teacher's task "
                         "state from the camera and the teacher acts on the estimate")

@@ -17,9 +17,20 @@ DEFAULT_ENCODER = WEIGHTS_DIR / "pointnet_encoder.pt"
 """The shipped frozen PointNet encoder (`csac-arm perception pretrain`)."""
 
 
+def segmenter_path(name: str | Path = "") -> Path:
+    """A segmenter weights file: '' the shipped one, a file that exists, or the name of a
+    file in the shipped weights folder (so that a run's config holds no machine's path)."""
+    if not str(name):
+        return DEFAULT_WEIGHTS
+    path = Path(name)
+    if not path.is_file() and path.parent == Path(".") and (WEIGHTS_DIR / path).is_file():
+        return WEIGHTS_DIR / path
+    return path
+
+
 def load_segmenter(path: str | Path = DEFAULT_WEIGHTS) -> PartSegmenter:
     """The trained segmenter in eval mode; a clear error if the file is missing or corrupt."""
-    path = Path(path)
+    path = segmenter_path(path)
     if not path.is_file():
         raise FileNotFoundError(f"segmenter weights {path} not found: train them with "
                                 f"`csac-arm perception make-data` then `csac-arm perception train-seg`")

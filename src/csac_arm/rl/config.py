@@ -219,6 +219,10 @@ class TrainConfig:
     (``perception.wrapper.target_command``: a drawer's index from the bottom and the
     cabinet's drawer count, one-hot). A state policy is told the target by its target point;
     a camera sees two or three alike handles and nothing that says which to pull."""
+    segmenter: str = ""
+    """Learned-mask point observations ('points', 'points-frozen'): the segmenter's weights,
+    a file or the name of one in ``perception/weights/``; '' the shipped segmenter.pt. A
+    policy is evaluated with the segmenter it was trained with."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000
@@ -303,6 +307,9 @@ class TrainConfig:
             raise ValueError(f"unknown sampler {self.sampler!r}; known: {list(SAMPLER_VARIANTS)}")
         if self.num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        if self.segmenter and self.obs.removesuffix("-frozen") != "points":
+            raise ValueError(f"segmenter {self.segmenter!r} is for learned-mask observations ('points'), "
+                             f"not obs {self.obs!r}")
         if self.command and self.obs == "state":
             raise ValueError("command names the target for a camera policy; a state policy reads its target point")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
@@ -341,8 +348,9 @@ SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroid
                         "cost_action": "sampled", "cost_smoothing": 0.0}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
-SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False}
-"""The same for TrainConfig (version 1's observation; the paper's sampler; no command)."""
+SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": ""}
+"""The same for TrainConfig (version 1's observation; the paper's sampler; no command; the
+shipped segmenter)."""
 
 
 def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:

@@ -41,7 +41,8 @@ from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
 
-SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action", "command": False}
+SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action", "command": False,
+                          "segmenter": ""}
 """DistillConfig fields added after runs were saved, at the value those runs had (iteration 0
 as long as the others, the teacher's share halved each iteration), for checkpoints that predate them."""
 
@@ -58,6 +59,8 @@ class DistillConfig:
     """The student's observation: 'points' (learned segmenter) or 'points-gt' (true masks)."""
     sampler: str = "fcua"
     """The student's part point sampler (``perception.sampling.SAMPLER_VARIANTS``)."""
+    segmenter: str = ""
+    """obs 'points': the segmenter's weights (``TrainConfig.segmenter``; '' the shipped one)."""
     seed: int = 0
     """Seed of everything in the run."""
     iterations: int = 6
@@ -101,7 +104,8 @@ class DistillConfig:
         section of a state student validates only: its teacher's networks act)."""
         agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto",
                         point_centroids=self.centroids)
-        return replace(teacher_cfg, obs=self.obs, sampler=self.sampler, command=self.command, seed=self.seed,
+        return replace(teacher_cfg, obs=self.obs, sampler=self.sampler, command=self.command,
+                       segmenter=self.segmenter, seed=self.seed,
                        keep_best=False, demos=None, bc_steps=0, critic_warmup=0, init_policy=None, agent=agent)
 
     def __post_init__(self):
@@ -113,6 +117,8 @@ class DistillConfig:
             raise ValueError(f"need teacher_episodes >= 1 (or None for episodes), got {self.teacher_episodes}")
         if not 0.0 <= self.beta <= 1.0:
             raise ValueError(f"beta is a share of episodes, in [0, 1]; got {self.beta}")
+        if self.segmenter and self.obs != "points":
+            raise ValueError(f"segmenter {self.segmenter!r} is for the learned masks (obs 'points'), not {self.obs!r}")
         if self.predict not in PREDICT:
             raise ValueError(f"predict must be one of {PREDICT}, got {self.predict!r}")
         if self.predict == "state" and self.centroids:
