@@ -385,3 +385,27 @@ def test_a_run_names_its_segmenter_and_a_missing_one_is_a_clear_error(tmp_path):
         TrainConfig(obs="points-gt", segmenter="x.pt")
     with pytest.raises(ValueError, match="learned masks"):
         DistillConfig(teacher="t.pt", obs="points-gt", segmenter="x.pt")
+
+
+def test_ship_seg_drops_the_optimiser_and_loads_as_a_segmenter(tmp_path):
+    import torch
+
+    from csac_arm.perception.loading import load_segmenter
+    from csac_arm.perception.segmenter import PartSegmenter, SegmenterConfig
+    from csac_arm.perception.train_seg import SegTrainConfig, save_checkpoint, ship_segmenter
+
+    seg_cfg = SegmenterConfig(width=0.35, in_channels=4, decoder_channels=16)
+    model = PartSegmenter(seg_cfg)
+    opt = torch.optim.Adam(model.parameters())
+    model(torch.zeros(1, 4, 144, 256)).sum().backward()
+    opt.step()  # an optimiser with state, as train-seg leaves it
+    save_checkpoint(tmp_path / "ck.pt", model, opt, 3, seg_cfg, SegTrainConfig(), [dict(epoch=3, loss=1.0)])
+    res = ship_segmenter(tmp_path / "ck.pt", tmp_path / "ship.pt")
+    assert res["epoch"] == 3 and (tmp_path / "ship.pt").stat().st_size < 0.6 * (tmp_path / "ck.pt").stat().st_size
+    shipped = load_segmenter(tmp_path / "ship.pt")
+    assert shipped.cfg.in_channels == 4
+    for k, v in model.state_dict().items():
+        torch.testing.assert_close(shipped.state_dict()[k], v)
+    torch.save({"weights": 1}, tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="not a train-seg checkpoint"):
+        ship_segmenter(tmp_path / "other.pt", tmp_path / "x.pt")

@@ -79,6 +79,14 @@ def cmd_train_seg(args) -> int:
     return 0
 
 
+def cmd_ship_seg(args) -> int:
+    from .perception.train_seg import ship_segmenter
+
+    res = ship_segmenter(args.checkpoint, args.out)
+    print(f"{args.out}: epoch {res['epoch']}, {res['bytes'] / 1e3:.0f} KB, {res['segmenter_config']}")
+    return 0
+
+
 def cmd_eval_seg(args) -> int:
     from .envs.objects import PART_CLASSES
     from .perception.loading import DEFAULT_WEIGHTS
@@ -455,6 +463,11 @@ def build_parser() -> argparse.ArgumentParser:
                                                                   "resolution, 4x the compute; thin handles)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_train_seg)
+    p = psub.add_parser("ship-seg", help="a deployable segmenter file from a train-seg checkpoint (no optimiser); "
+                                         "runs name it with TrainConfig.segmenter / distill --segmenter")
+    p.add_argument("checkpoint")
+    p.add_argument("--out", required=True, help="e.g. src/csac_arm/perception/weights/segmenter-rgbd.pt")
+    p.set_defaults(func=cmd_ship_seg)
     p = psub.add_parser("eval-seg", help="per-class IoU/F1 (micro), confusion matrix and predictions on held-out frames")
     p.add_argument("--weights", default=None, help="checkpoint (default: the shipped weights)")
     p.add_argument("--data", default="data/seg")

@@ -82,6 +82,19 @@ def save_checkpoint(path: Path, model, opt, epoch: int, seg_cfg: SegmenterConfig
     atomic_write_bytes(path, buf.getvalue())
 
 
+def ship_segmenter(checkpoint: str | Path, out: str | Path) -> dict:
+    """A deployable copy of a train-seg checkpoint: the weights, architecture, training
+    settings and loss history, without the optimiser state (a third of the size)."""
+    ckpt = torch.load(checkpoint, map_location="cpu", weights_only=True)
+    missing = [k for k in ("model", "segmenter_config") if k not in ckpt]
+    if missing:
+        raise ValueError(f"{checkpoint} is not a train-seg checkpoint (it lacks {missing})")
+    ckpt["optimizer"] = None
+    buf = io.BytesIO()
+    torch.save(ckpt, buf)
+    atomic_write_bytes(Path(out), buf.getvalue())
+    return dict(epoch=ckpt.get("epoch"), segmenter_config=ckpt["segmenter_config"], bytes=len(buf.getvalue()))
+
 
 def train_segmenter(data_dir: str | Path, out: str | Path, seg_cfg: SegmenterConfig = SegmenterConfig(),
                     cfg: SegTrainConfig = SegTrainConfig(), progress: bool = True) -> dict:
