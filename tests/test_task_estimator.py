@@ -127,7 +127,7 @@ def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch)
     from csac_arm.rl.export import flat_obs
 
     spec = export_onnx(tmp_path / "policy.pt", tmp_path / "p.onnx")
-    assert set(spec["inputs"]) == {"obs", "points", "mask"} and "teacher" in spec["method"]
+    assert set(spec["inputs"]) == {"obs", "points", "mask"} and spec["policy_kind"] == "estimated-state"
     sess, adapt = ort.InferenceSession(str(tmp_path / "p.onnx")), ObsAdapter(env.observation_space)
     for _ in range(3):
         _, pts, mask = adapt(obs)

@@ -267,7 +267,8 @@ def cmd_export(args) -> int:
     if not args.onnx:
         return 0
     spec = export_onnx(args.checkpoint, args.onnx)
-    print(f"{args.onnx}: deterministic {spec['method']} policy for {spec['task']} ({spec['obs']} obs, "
+    kind = " (its teacher on the camera's task-state estimate)" if spec.get("policy_kind") == "estimated-state" else ""
+    print(f"{args.onnx}: deterministic {spec['method']} policy{kind} for {spec['task']} ({spec['obs']} obs, "
           f"{spec['control_mode']}); inputs {spec['inputs']}; spec {args.onnx}.json")
     return 0
 

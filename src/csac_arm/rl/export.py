@@ -96,7 +96,7 @@ def _export_estimated(path: Path, onnx_path: Path) -> dict:
     names = ["obs", "points", "mask"]
     _write_onnx(module, inputs, names, onnx_path)
     teacher = policy.teacher.cfg
-    spec = dict(task=cfg.task, method=f"{teacher.method} teacher on the camera's task-state estimate", obs=cfg.obs,
+    spec = dict(task=cfg.task, method=teacher.method, policy_kind="estimated-state", obs=cfg.obs,
                 control_mode=cfg.control_mode, inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)},
                 obs_layout=layout, note="'obs' is the observation dict's entries in this order, each flattened, "
                                         "float32; 'mask' is part_present repeated per part's points",
