@@ -23,7 +23,8 @@ def test_oracle_command_writes_video_and_metrics(tmp_path, capsys):
 @pytest.mark.slow
 def test_demo_writes_all_outputs(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0
-    for name in ("open-door.mp4", "open-drawer.mp4", "turn-valve.mp4", "demo_metrics.json", "demo_table.md",
+    for name in ("open-door.mp4", "open-drawer.mp4", "turn-valve.mp4", "open-door-points.mp4",
+                 "open-drawer-points.mp4", "turn-valve-points.mp4", "demo_metrics.json", "demo_table.md",
                  "demo_metrics.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert "open-drawer" in capsys.readouterr().out

@@ -268,6 +268,29 @@ def test_shipped_camera_policy_exports_with_its_pointnet(tmp_path):
     np.testing.assert_allclose(out, ref, atol=1e-4)
 
 
+def test_shipped_camera_drawer_is_its_teacher_on_an_rgbd_camera_estimate(tmp_path):
+    import onnxruntime as ort
+
+    from csac_arm.rl.buffer import ObsAdapter
+    from csac_arm.rl.env_factory import make_env_for
+    from csac_arm.rl.export import POLICIES_DIR, export_onnx, flat_obs
+    from csac_arm.rl.policy_file import load_policy, policy_kind
+
+    policy_file = POLICIES_DIR / "open-drawer-points.pt"
+    assert policy_kind(policy_file) == "estimated-state"
+    cfg, policy = load_policy(policy_file)
+    assert cfg.obs == "points" and cfg.command and cfg.segmenter == "segmenter-rgbd.pt"  # learned RGB-D masks
+    env = make_env_for(cfg, "test")
+    obs, _ = env.reset(seed=3)
+    assert "task" not in obs and set(obs) >= {"points", "command", "tcp_pose"}
+    spec = export_onnx(policy_file, tmp_path / "drawer.onnx")
+    sess, adapt = ort.InferenceSession(str(tmp_path / "drawer.onnx")), ObsAdapter(env.observation_space)
+    policy.reset(env)
+    _, pts, mask = adapt(obs)
+    out = sess.run(None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
+    np.testing.assert_allclose(out, policy.act(obs), atol=1e-4)
+
+
 def test_task_agent_overrides_the_shared_agent_fields_for_its_task_only():
     exp = ExperimentConfig(name="t", tasks=("open-door", "turn-valve"), methods=("csac",), seeds=(0,),
                            agent={"budget": [[0, 0.05]], "lambda_max": 20.0},
