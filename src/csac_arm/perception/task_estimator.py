@@ -169,10 +169,14 @@ class TaskStateEstimator(nn.Module):
         """True estimate targets (B, 18) in the output's normalised space (the loss's)."""
         return (targets - self.offset(points, mask) - self.y_mean) / self.y_std
 
+    def estimate(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """The estimate (B, 18) in metres, unit vectors and joint units (what an exported
+        graph computes; ``predict`` without gradients)."""
+        return self(flat, points, mask) * self.y_std + self.y_mean + self.offset(points, mask)
+
     @torch.no_grad()
     def predict(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """The estimate (B, 18) in metres, unit vectors and joint units."""
-        return self(flat, points, mask) * self.y_std + self.y_mean + self.offset(points, mask)
+        return self.estimate(flat, points, mask)
 
 
 def estimate_loss(est: TaskStateEstimator, flat, points, mask, targets) -> torch.Tensor:

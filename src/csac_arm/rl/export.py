@@ -75,8 +75,7 @@ class DeployedEstimatedPolicy(nn.Module):
         self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
 
     def forward(self, obs: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        est = self.estimator(obs, points, mask) * self.estimator.y_std + self.estimator.y_mean \
-            + self.estimator.offset(points, mask)
+        est = self.estimator.estimate(obs, points, mask)
         task = task_state_from_estimate_t(est, obs[:, self.tcp[0]:self.tcp[1]], self.version)
         vec = torch.cat([task if s is None else obs[:, s[0]:s[1]] for s in self.teacher_slots], dim=-1)
         act = torch.tanh(self.actor.mean(self.actor.body(vec)))
