@@ -48,14 +48,14 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
     ``encoder`` (a frozen PointNet), ``feature`` (128,) instead of the points.
     ``seg_source``: 'gt' uses the simulator's masks (zero uncertainty); 'learned' runs the
     segmenter with K-pass uncertainty. ``command``: also ``command`` (``target_command``),
-    which drawer the operator asks for. ``weights``: the learned segmenter's file
+    which drawer the operator asks for. ``segmenter_weights``: the learned segmenter's file
     (``loading.segmenter_path``; '' the shipped one) when no ``segmenter`` is given.
     """
 
     def __init__(self, env: gym.Env, seg_source: str = "gt", sampler: SamplerConfig = SamplerConfig(),
                  segmenter: UncertainSegmenter | None = None, encoder: torch.nn.Module | None = None,
                  seed: int = 0, perturb: CameraPerturbation = CameraPerturbation(), command: bool = False,
-                 weights: str = ""):
+                 segmenter_weights: str = ""):
         super().__init__(env)
         base = env.unwrapped
         if not isinstance(base, ArmTaskEnv) or base.obs_mode != "rgbd":
@@ -67,7 +67,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
 
             # float32: bfloat16 autocast keeps the held-out IoU (results/perception-bf16) but
             # does not pay at these sizes (17.7 against 17.0 ms per frame, BENCHMARKS.md)
-            segmenter = UncertainSegmenter(load_segmenter(weights), seed=seed)
+            segmenter = UncertainSegmenter(load_segmenter(segmenter_weights), seed=seed)
         if seg_source == "gt" and perturb.colour_shift:
             raise ValueError("colour_shift changes the RGB frames, which true masks ('points-gt') never read; "
                              "use it with the learned segmenter ('points')")

@@ -42,5 +42,5 @@ def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None
 
     return PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned",
                                  sampler=SAMPLER_VARIANTS[cfg.sampler], encoder=load_encoder() if frozen else None,
-                                 seed=cfg.seed, command=cfg.command, weights=cfg.segmenter,
+                                 seed=cfg.seed, command=cfg.command, segmenter_weights=cfg.segmenter,
                                  **({"perturb": perturb} if perturb is not None else {}))

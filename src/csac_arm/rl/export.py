@@ -28,14 +28,6 @@ from .checkpoint import load_agent, save_policy
 from .env_factory import make_env_for
 
 
-def _agent_only(path, what: str) -> None:
-    from .policy_file import policy_kind
-
-    if policy_kind(path) != "agent":
-        raise ValueError(f"{path} is a teacher acting on a camera estimate of its state; {what} is written only "
-                         f"for an agent's actor (copy the file itself to deploy it)")
-
-
 def _layout(space, adapt: ObsAdapter) -> list[dict]:
     """Where each observation entry sits in the flat 'obs' input."""
     layout, offset = [], 0
@@ -45,6 +37,18 @@ def _layout(space, adapt: ObsAdapter) -> list[dict]:
         layout.append(dict(key=k, offset=offset, size=n))
         offset += n
     return layout
+
+
+def _write_spec(onnx_path: Path, cfg, method: str, env, names: list[str], inputs: list[torch.Tensor],
+                layout: list[dict], note: str, checkpoint, **fields) -> dict:
+    """``<onnx_path>.json``: what the graph takes (inputs, the 'obs' layout) and gives (the action box)."""
+    spec = dict(task=cfg.task, method=method, **fields, obs=cfg.obs, control_mode=cfg.control_mode,
+                inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)}, obs_layout=layout,
+                note="'obs' is the observation dict's entries in this order, each flattened, float32" + note,
+                action=dict(low=env.action_space.low.tolist(), high=env.action_space.high.tolist()),
+                checkpoint=str(checkpoint))
+    atomic_write_json(str(onnx_path) + ".json", spec)
+    return spec
 
 
 def _write_onnx(module: nn.Module, inputs: list[torch.Tensor], names: list[str], onnx_path: Path) -> None:
@@ -64,22 +68,20 @@ class DeployedEstimatedPolicy(nn.Module):
 
     def __init__(self, policy, layout: list[dict], low: np.ndarray, high: np.ndarray):
         super().__init__()
-        self.estimator, self.actor, self.version = policy.estimator, policy.teacher.actor, policy.version
+        self.estimator, self.version = policy.estimator, policy.version
+        self.teacher = DeployedPolicy(policy.teacher.actor, low, high)  # its actor on the estimated state vector
         where = {e["key"]: (e["offset"], e["offset"] + e["size"]) for e in layout}
         missing = [k for k in policy.teacher_adapt.keys if k != "task" and k not in where]
         if missing or "tcp_pose" not in where:
             raise ValueError(f"the camera observation lacks the teacher's entries {missing or ['tcp_pose']}")
         self.tcp = where["tcp_pose"]
         self.teacher_slots = [None if k == "task" else where[k] for k in policy.teacher_adapt.keys]
-        self.register_buffer("low", torch.as_tensor(low, dtype=torch.float32))
-        self.register_buffer("high", torch.as_tensor(high, dtype=torch.float32))
 
     def forward(self, obs: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         est = self.estimator.estimate(obs, points, mask)
         task = task_state_from_estimate_t(est, obs[:, self.tcp[0]:self.tcp[1]], self.version)
         vec = torch.cat([task if s is None else obs[:, s[0]:s[1]] for s in self.teacher_slots], dim=-1)
-        act = torch.tanh(self.actor.mean(self.actor.body(vec)))
-        return self.low + (act + 1.0) * 0.5 * (self.high - self.low)
+        return self.teacher(vec)
 
 
 def _export_estimated(path: Path, onnx_path: Path) -> dict:
@@ -94,15 +96,8 @@ def _export_estimated(path: Path, onnx_path: Path) -> dict:
               torch.ones(2, adapt.points_shape[0], dtype=torch.bool)]
     names = ["obs", "points", "mask"]
     _write_onnx(module, inputs, names, onnx_path)
-    teacher = policy.teacher.cfg
-    spec = dict(task=cfg.task, method=teacher.method, policy_kind="estimated-state", obs=cfg.obs,
-                control_mode=cfg.control_mode, inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)},
-                obs_layout=layout, note="'obs' is the observation dict's entries in this order, each flattened, "
-                                        "float32; 'mask' is part_present repeated per part's points",
-                action=dict(low=env.action_space.low.tolist(), high=env.action_space.high.tolist()),
-                checkpoint=str(path))
-    atomic_write_json(str(onnx_path) + ".json", spec)
-    return spec
+    return _write_spec(onnx_path, cfg, policy.teacher.cfg.method, env, names, inputs, layout,
+                       "; 'mask' is part_present repeated per part's points", path, policy_kind="estimated-state")
 
 
 class DeployedPolicy(nn.Module):
@@ -156,15 +151,10 @@ def export_onnx(checkpoint: str | Path, onnx_path: str | Path) -> dict:
         inputs += [torch.zeros(2, n_pts, n_feat), torch.ones(2, n_pts, dtype=torch.bool)]
         names += ["points", "mask"]
     _write_onnx(policy, inputs, names, Path(onnx_path))
-    spec = dict(task=cfg.task, method=cfg.agent.method, obs=cfg.obs, control_mode=cfg.control_mode,
-                inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)},
-                obs_layout=[e for e in layout if not (slot and e["key"] == "feature")],
-                note=("'obs' is the observation dict's entries in this order, each flattened, float32"
-                      + ("; the 'feature' entry is computed inside the graph from points and mask" if slot else "")),
-                action=dict(low=env.action_space.low.tolist(), high=env.action_space.high.tolist()),
-                checkpoint=str(checkpoint))
-    atomic_write_json(str(onnx_path) + ".json", spec)
-    return spec
+    return _write_spec(Path(onnx_path), cfg, cfg.agent.method, env, names, inputs,
+                       [e for e in layout if not (slot and e["key"] == "feature")],
+                       "; the 'feature' entry is computed inside the graph from points and mask" if slot else "",
+                       checkpoint)
 
 
 POLICIES_DIR = Path(__file__).resolve().parent / "policies"
@@ -175,8 +165,12 @@ def ship_policy(checkpoint: str | Path, out: str | Path, note: str = "") -> dict
     """A small deployable file: the run's config, the actor (and encoder) weights, and where
     they came from (the run, its git commit, its final evaluation if any); no critics, no
     optimisers, no replay."""
+    from .policy_file import policy_kind
+
     checkpoint = Path(checkpoint)
-    _agent_only(checkpoint, "a shipped policy file by ship_policy")
+    if policy_kind(checkpoint) != "agent":
+        raise ValueError(f"{checkpoint} is a teacher acting on a camera estimate of its state; a shipped policy file "
+                         f"by ship_policy is written only for an agent's actor (copy the file itself to deploy it)")
     run = checkpoint if checkpoint.is_dir() else checkpoint.parent
     cfg, agent = load_agent(checkpoint)
     meta = json.loads((run / "config.json").read_text()) if (run / "config.json").exists() else {}
