@@ -179,6 +179,21 @@ def cmd_distill(args) -> int:
     return 0
 
 
+def cmd_finetune(args) -> int:
+    from .rl.finetune import finetune_config, run_finetune
+
+    cfg = finetune_config(args.policy, args.checkpoint, steps=args.steps, seed=args.seed, theta=args.theta,
+                          eval_every=args.eval_every, eval_episodes=args.eval_episodes,
+                          update_after=args.update_after, actor_update_after=args.actor_update_after)
+    out = args.out or f"runs/finetune/{Path(args.policy).stem}-s{args.seed}"
+    res = run_finetune(cfg, out)
+    v = res["chosen"]["validation"] or {}
+    print(f"{res['policy']}: the policy of step {res['chosen']['step']} (validation success "
+          f"{100 * v.get('success_rate', float('nan')):.0f} %, energy {v.get('energy', float('nan')):.1f}, "
+          f"{cfg.eval_episodes} episodes on sampled objects; step 0 is the policy as it came)")
+    return 0
+
+
 def cmd_dagger(args) -> int:
     from .rl.config import AgentConfig, TrainConfig
     from .rl.dagger import DaggerConfig, run_dagger
@@ -388,6 +403,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="output folder (default runs/distill/TASK-OBS-SAMPLER[-c]-sSEED)")
     p.set_defaults(func=cmd_distill)
+
+    p = sub.add_parser("finetune", help="CSAC fine-tuning of a camera policy of the state route (distill --predict "
+                                        "state) on its own camera estimate, from its teacher's run (resumable)")
+    p.add_argument("policy", help="the estimated-state policy file (e.g. src/csac_arm/rl/policies/open-drawer-points.pt)")
+    p.add_argument("--checkpoint", required=True, help="its teacher's run checkpoint (RUN/checkpoint.pt: the critics, "
+                                                       "temperature and multiplier the policy file leaves out)")
+    p.add_argument("--steps", type=int, default=20_000)
+    p.add_argument("--theta", type=float, default=None, help="the constant budget (default: the teacher run's final "
+                                                             "theta, in its budget unit)")
+    p.add_argument("--eval-every", type=int, default=2_000, help="validation evaluations (sampled objects) that pick "
+                                                                 "the policy written")
+    p.add_argument("--eval-episodes", type=int, default=20)
+    p.add_argument("--update-after", type=int, default=1_000, help="steps collected before the first update")
+    p.add_argument("--actor-update-after", type=int, default=2_000,
+                   help="steps of critic-only updates (on the camera's inputs) before the actor moves")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="run folder (default runs/finetune/POLICY-sSEED); re-run to resume")
+    p.set_defaults(func=cmd_finetune)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
     p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")

@@ -220,6 +220,18 @@ class Agent:
                     multiplier=self.multiplier.state_dict(), episode_cost=self.episode_cost,
                     deterministic_cost=self.deterministic_cost)
 
+    def load_values(self, state: dict) -> None:
+        """The critics (and targets), temperature and multiplier value of another run's agent
+        ``state``, its optimisers and config left out (fine-tuning under this run's budget)."""
+        self.critic.load_state_dict(state["critic"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        with torch.no_grad():
+            self.log_alpha.copy_(state["log_alpha"])
+        value = float(state["multiplier"]["value"])
+        if isinstance(self.multiplier, PIDLagrange) and self.multiplier.ki > 0:
+            self.multiplier.integral = value / self.multiplier.ki  # its output is the integral's, at zero error
+        self.multiplier.value = value
+
     def load_state_dict(self, state: dict) -> None:
         # Fields a file predates take the value its run had; compiling changes speed, not weights.
         saved = {**SAVED_AGENT_DEFAULTS, **state["config"], "compile": self.cfg.compile}

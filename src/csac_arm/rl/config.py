@@ -223,6 +223,12 @@ class TrainConfig:
     """Learned-mask point observations ('points', 'points-frozen'): the segmenter's weights,
     a file or the name of one in ``perception/weights/``; '' the shipped segmenter.pt. A
     policy is evaluated with the segmenter it was trained with."""
+    estimator: str = ""
+    """An estimated-state policy file (``csac-arm distill --predict state``) whose frozen
+    task-state estimator stands in for the simulator's task state: the env is the camera's
+    (obs 'points' or 'points-gt', as the file's own), and the agent observes the state
+    observation with the camera's estimate as its 'task' entry (``csac-arm finetune``: RL on
+    the composite policy's own inputs). '': the observation is what obs says."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000
@@ -288,6 +294,11 @@ class TrainConfig:
     init_policy: str | None = None
     """A policy file (`csac-arm dagger`, `csac-arm export --policy`) whose actor starts the
     run: loaded before any BC warm start or critic warm-up."""
+    init_critics: bool = False
+    """With init_policy a run's checkpoint.pt: also start from its critics (and their
+    targets), temperature and multiplier value, so that fine-tuning a finished run's actor
+    follows the values that trained it instead of a random critic (the optimisers start
+    afresh)."""
     critic_warmup: int = 0
     """After the BC warm start, critic-only updates on demonstration batches (the actor,
     temperature and multiplier held), so that the first actor updates follow a critic
@@ -312,6 +323,11 @@ class TrainConfig:
                              f"not obs {self.obs!r}")
         if self.command and self.obs == "state":
             raise ValueError("command names the target for a camera policy; a state policy reads its target point")
+        if self.estimator and self.obs not in ("points", "points-gt"):
+            raise ValueError(f"estimator {self.estimator!r} estimates the task state from part point clouds: it needs "
+                             f"obs 'points' or 'points-gt', not {self.obs!r}")
+        if self.init_critics and not self.init_policy:
+            raise ValueError("init_critics starts from a run's critics: it needs init_policy (the run's checkpoint.pt)")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
             raise ValueError(f"need steps > 0, batch_size > 0, updates_per_step >= 0, got {self}")
         if not 0 <= self.demo_fraction < 1 or self.bc_steps < 0 or self.critic_warmup < 0:
@@ -335,7 +351,8 @@ class TrainConfig:
             raise ValueError("cost_estimate 'deterministic' needs deterministic episodes (deterministic_every >= 1)")
         if self.start_steps < 0 or self.update_after < 0:
             raise ValueError(f"need start_steps >= 0 and update_after >= 0, got {self.start_steps}, {self.update_after}")
-        object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS))
+        # with an estimator the agent reads a state observation, not the points
+        object.__setattr__(self, "agent", self.agent.for_points(self.obs in POINT_OBS and not self.estimator))
 
     @property
     def val_split(self) -> str:
@@ -348,9 +365,10 @@ SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroid
                         "cost_action": "sampled", "cost_smoothing": 0.0}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
-SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": ""}
+SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": "", "estimator": "",
+                      "init_critics": False}
 """The same for TrainConfig (version 1's observation; the paper's sampler; no command; the
-shipped segmenter)."""
+shipped segmenter; no estimator; an actor-only init)."""
 
 
 def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:

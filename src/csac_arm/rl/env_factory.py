@@ -40,7 +40,12 @@ def make_env_for(cfg: TrainConfig, split: str = "train", render_mode: str | None
     from ..perception.sampling import SAMPLER_VARIANTS
     from ..perception.wrapper import PartPointCloudWrapper
 
-    return PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned",
-                                 sampler=SAMPLER_VARIANTS[cfg.sampler], encoder=load_encoder() if frozen else None,
-                                 seed=cfg.seed, command=cfg.command, segmenter_weights=cfg.segmenter,
-                                 **({"perturb": perturb} if perturb is not None else {}))
+    env = PartPointCloudWrapper(env, seg_source="gt" if kind == "points-gt" else "learned",
+                                sampler=SAMPLER_VARIANTS[cfg.sampler], encoder=load_encoder() if frozen else None,
+                                seed=cfg.seed, command=cfg.command, segmenter_weights=cfg.segmenter,
+                                **({"perturb": perturb} if perturb is not None else {}))
+    if cfg.estimator:
+        from .estimate import EstimatedTaskObservation, load_estimator
+
+        env = EstimatedTaskObservation(env, load_estimator(cfg.estimator, cfg), cfg.task, cfg.obs_version)
+    return env

@@ -16,6 +16,7 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -37,6 +38,15 @@ POLICY_KIND = "estimated-state"
 """``kind`` of a policy file that holds a teacher and a task-state estimator."""
 
 
+def estimate_task_state(estimator: TaskStateEstimator, adapt: ObsAdapter, obs: dict, obs_version: int) -> np.ndarray:
+    """The task state (world frame, as ``task_state`` lays it out) the camera observation
+    ``obs`` gives: the estimate in the tool frame, mapped with the tool's pose."""
+    vec, pts, mask = adapt(obs)
+    t = lambda a: torch.as_tensor(a).unsqueeze(0)  # noqa: E731
+    est = estimator.predict(t(vec), t(pts), t(mask))[0].numpy()
+    return task_state_from_estimate(est, obs["tcp_pose"], obs_version)
+
+
 class EstimatedStatePolicy:
     """The teacher (a state policy) acting on the camera's estimate of its task state."""
 
@@ -54,17 +64,37 @@ class EstimatedStatePolicy:
             self.adapt = ObsAdapter(env.observation_space)
 
     def estimate(self, obs) -> np.ndarray:
-        vec, pts, mask = self.adapt(obs)
-        t = lambda a: torch.as_tensor(a).unsqueeze(0)  # noqa: E731
-        est = self.estimator.predict(t(vec), t(pts), t(mask))[0].numpy()
-        return task_state_from_estimate(est, obs["tcp_pose"], self.version)
+        return estimate_task_state(self.estimator, self.adapt, obs, self.version)
 
     def act(self, obs) -> np.ndarray:
         self.last_estimate = self.estimate(obs)
-        state = {k: obs[k] for k in self.teacher_adapt.keys if k != "task"}
-        state["task"] = self.last_estimate
-        vec = self.teacher_adapt(state)[0]
+        vec = self.teacher_adapt(estimated_state_observation(obs, self.last_estimate, self.teacher_adapt.keys))[0]
         return to_env_action(self.teacher.act(vec, deterministic=True), self.low, self.high)
+
+
+def estimated_state_observation(obs: dict, task: np.ndarray, keys) -> dict:
+    """The state observation (``keys``) a camera observation ``obs`` gives: its
+    proprioception as it is, ``task`` (the camera's estimate) in place of the simulator's."""
+    state = {k: obs[k] for k in keys if k != "task"}
+    state["task"] = task
+    return state
+
+
+class EstimatedTaskObservation(gym.ObservationWrapper):
+    """A camera env seen as the state env: proprioception as it is and, as the task state,
+    the camera's estimate of it (a frozen ``TaskStateEstimator``). An agent trained here
+    (``csac-arm finetune``) acts on exactly what the composite policy's teacher reads."""
+
+    def __init__(self, env, estimator: TaskStateEstimator, task: str, obs_version: int):
+        super().__init__(env)
+        self.estimator, self.version = estimator.eval(), obs_version
+        self.camera_adapt = ObsAdapter(env.observation_space)
+        self.observation_space = make_env(task, obs_mode="state", obs_version=obs_version).observation_space
+        self.keys = sorted(self.observation_space.spaces)
+
+    def observation(self, obs):
+        task = estimate_task_state(self.estimator, self.camera_adapt, obs, self.version)
+        return estimated_state_observation(obs, task, self.keys)
 
 
 class StateLabelled:
@@ -126,15 +156,36 @@ def save_estimated_policy(path: Path, cfg, est: TaskStateEstimator, teacher_file
         teacher=torch.load(teacher_file, map_location="cpu", weights_only=False)))
 
 
+def estimator_from_state(e: dict) -> TaskStateEstimator:
+    """The (evaluation-mode) estimator of a policy file's 'estimator' entry."""
+    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"])
+    est.load_state_dict(e["weights"])
+    return est.eval()
+
+
+ESTIMATOR_INPUTS = ("task", "obs", "obs_version", "sampler", "segmenter", "command", "control_mode")
+"""What an estimator was fitted on and a run that uses it (``TrainConfig.estimator``) must share."""
+
+
+def load_estimator(path: str | Path, cfg) -> TaskStateEstimator:
+    """The estimator of the estimated-state policy file ``path``, for a run whose config
+    ``cfg`` must observe as it was fitted (``ESTIMATOR_INPUTS``)."""
+    state = torch.load(path, map_location="cpu", weights_only=False) if Path(path).is_file() else None
+    if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
+        raise ValueError(f"estimator {path}: not an estimated-state policy file (csac-arm distill --predict state)")
+    fitted = train_config_from_dict(state["config"], saved=True)
+    diff = {k: (getattr(fitted, k), getattr(cfg, k)) for k in ESTIMATOR_INPUTS if getattr(fitted, k) != getattr(cfg, k)}
+    if diff:
+        raise ValueError(f"estimator {path} was fitted on other observations (fitted, this run): {diff}")
+    return estimator_from_state(state["estimator"])
+
+
 def load_estimated_policy(path: str | Path):
     """(the camera's TrainConfig, EstimatedStatePolicy) of a file ``save_estimated_policy`` wrote."""
     state = torch.load(path, map_location="cpu", weights_only=False)
     if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
         raise ValueError(f"{path} is not an estimated-state policy file")
-    e = state["estimator"]
-    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"])
-    est.load_state_dict(e["weights"])
-    est.eval()
+    est = estimator_from_state(state["estimator"])
     teacher_cfg, teacher = agent_from_state(state["teacher"], f"{path}'s teacher")
     return train_config_from_dict(state["config"], saved=True), EstimatedStatePolicy(teacher, teacher_cfg, est)
 

@@ -143,6 +143,15 @@ class Trainer:
             except (KeyError, RuntimeError) as err:
                 raise ValueError(f"init_policy {cfg.init_policy} does not fit this run's actor "
                                  f"(obs {self.adapt.dim}, hidden {cfg.agent.hidden}): {err}") from err
+            if cfg.init_critics:
+                if "critic" not in state["agent"]:
+                    raise ValueError(f"init_critics: {cfg.init_policy} holds an actor only (a policy file); the "
+                                     "critics are in the run's checkpoint.pt")
+                try:
+                    self.agent.load_values(state["agent"])
+                except RuntimeError as err:
+                    raise ValueError(f"init_critics: {cfg.init_policy}'s critics do not fit this run's "
+                                     f"(method {cfg.agent.method}): {err}") from err
         if self.demos is None:
             return
         if cfg.bc_steps > 0:
