@@ -167,12 +167,18 @@ ESTIMATOR_INPUTS = ("task", "obs", "obs_version", "sampler", "segmenter", "comma
 """What an estimator was fitted on and a run that uses it (``TrainConfig.estimator``) must share."""
 
 
+def read_estimated_policy_file(path: str | Path) -> dict:
+    """The saved dict of an estimated-state policy file; any other file is an error naming it."""
+    state = torch.load(path, map_location="cpu", weights_only=False) if Path(path).is_file() else None
+    if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
+        raise ValueError(f"{path} is not an estimated-state policy file (csac-arm distill --predict state)")
+    return state
+
+
 def load_estimator(path: str | Path, cfg) -> TaskStateEstimator:
     """The estimator of the estimated-state policy file ``path``, for a run whose config
     ``cfg`` must observe as it was fitted (``ESTIMATOR_INPUTS``)."""
-    state = torch.load(path, map_location="cpu", weights_only=False) if Path(path).is_file() else None
-    if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
-        raise ValueError(f"estimator {path}: not an estimated-state policy file (csac-arm distill --predict state)")
+    state = read_estimated_policy_file(path)
     fitted = train_config_from_dict(state["config"], saved=True)
     diff = {k: (getattr(fitted, k), getattr(cfg, k)) for k in ESTIMATOR_INPUTS if getattr(fitted, k) != getattr(cfg, k)}
     if diff:
@@ -182,9 +188,7 @@ def load_estimator(path: str | Path, cfg) -> TaskStateEstimator:
 
 def load_estimated_policy(path: str | Path):
     """(the camera's TrainConfig, EstimatedStatePolicy) of a file ``save_estimated_policy`` wrote."""
-    state = torch.load(path, map_location="cpu", weights_only=False)
-    if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
-        raise ValueError(f"{path} is not an estimated-state policy file")
+    state = read_estimated_policy_file(path)
     est = estimator_from_state(state["estimator"])
     teacher_cfg, teacher = agent_from_state(state["teacher"], f"{path}'s teacher")
     return train_config_from_dict(state["config"], saved=True), EstimatedStatePolicy(teacher, teacher_cfg, est)

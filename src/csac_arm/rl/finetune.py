@@ -21,15 +21,8 @@ import torch
 
 from .checkpoint import load_checkpoint
 from .config import TrainConfig, train_config_from_dict
-from .estimate import POLICY_KIND, estimator_from_state, save_estimated_policy
+from .estimate import estimator_from_state, read_estimated_policy_file, save_estimated_policy
 from .schedule import BudgetSchedule
-
-
-def _camera_policy_state(path: str | Path) -> dict:
-    state = torch.load(path, map_location="cpu", weights_only=False) if Path(path).is_file() else None
-    if not isinstance(state, dict) or state.get("kind") != POLICY_KIND:
-        raise ValueError(f"{path}: not an estimated-state policy file (csac-arm distill --predict state)")
-    return state
 
 
 def final_theta(cfg: TrainConfig) -> float:
@@ -45,7 +38,7 @@ def finetune_config(policy: str | Path, checkpoint: str | Path, steps: int = 20_
     ``checkpoint`` (RUN/checkpoint.pt, which holds the critics the policy file leaves out):
     the camera's observation config, the teacher's algorithm, constant budget ``theta``
     (default the teacher run's final one), model selection on validation objects."""
-    state = _camera_policy_state(policy)
+    state = read_estimated_policy_file(policy)
     camera = train_config_from_dict(state["config"], saved=True)
     teacher_state = load_checkpoint(checkpoint)
     teacher = train_config_from_dict(teacher_state["config"], saved=True)
@@ -73,7 +66,7 @@ def compose(run: str | Path, policy: str | Path, out: str | Path) -> dict:
     best = run / "best.pt"
     if not best.is_file():
         raise FileNotFoundError(f"{best} not found: the fine-tuning run has not evaluated yet")
-    state = _camera_policy_state(policy)
+    state = read_estimated_policy_file(policy)
     chosen = torch.load(best, map_location="cpu", weights_only=False)["provenance"]
     prov = dict(run=str(run), method="finetune-state", base_policy=str(policy), teacher=str(best),
                 step=chosen.get("step"), validation=chosen.get("validation"), git_commit=chosen.get("git_commit"),
