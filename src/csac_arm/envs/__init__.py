@@ -4,6 +4,8 @@
 ids, the grid's and the CLI's choices, report and demo order) is derived from it.
 """
 
+import functools
+
 from .base import CONTROL_MODES, OBS_MODES, OBS_VERSION, ArmTaskEnv
 from .open_door import OpenDoorEnv
 from .open_drawer import OpenDrawerEnv
@@ -23,6 +25,13 @@ def make_env(task: str, **kwargs) -> ArmTaskEnv:
     return TASKS[task](**kwargs)
 
 
+@functools.lru_cache(maxsize=None)
+def state_observation_space(task: str, obs_version: int = OBS_VERSION):
+    """The 'state' observation space of ``task`` at ``obs_version``: what a state policy
+    reads, e.g. a teacher beside a camera env (made once per task and version; read-only)."""
+    return make_env(task, obs_mode="state", obs_version=obs_version).observation_space
+
+
 def register_envs() -> None:
     import gymnasium as gym
 
@@ -34,4 +43,4 @@ def register_envs() -> None:
 
 
 __all__ = ["ArmTaskEnv", "CONTROL_MODES", "ENV_IDS", "OBS_MODES", "OBS_VERSION", "OpenDoorEnv", "OpenDrawerEnv", "TASKS",
-           "TASK_NAMES", "TurnValveEnv", "make_env", "register_envs"]
+           "TASK_NAMES", "TurnValveEnv", "make_env", "register_envs", "state_observation_space"]

@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from ..common.io import atomic_write_csv, atomic_write_json
 from ..common.seeding import seed_everything
-from ..envs import make_env
+from ..envs import state_observation_space
 from .agent import Agent
 from .buffer import ObsAdapter
 from .checkpoint import git_commit, load_agent, load_checkpoint, save_checkpoint, save_policy, teacher_provenance
@@ -133,7 +133,7 @@ class TeacherLabelled:
     def __init__(self, teacher: Agent, teacher_cfg: TrainConfig, student: AgentPolicy, beta, noise, rng):
         self.teacher, self.student, self.beta, self.noise, self.rng = teacher, student, beta, noise, rng
         self.version = teacher_cfg.obs_version
-        space = make_env(teacher_cfg.task, obs_mode="state", obs_version=self.version).observation_space
+        space = state_observation_space(teacher_cfg.task, self.version)
         self.teacher_adapt = ObsAdapter(space)
         self.labels: list[np.ndarray] = []
 

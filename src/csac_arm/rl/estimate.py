@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from ..common.io import atomic_write_csv, atomic_write_json
 from ..common.seeding import seed_everything
-from ..envs import make_env
+from ..envs import state_observation_space
 from ..envs.objects import PART_ID
 from ..perception.task_estimator import TaskStateEstimator, estimate_loss, task_state_from_estimate, true_estimate_target
 from .buffer import ObsAdapter
@@ -53,7 +53,7 @@ class EstimatedStatePolicy:
     def __init__(self, teacher, teacher_cfg, estimator: TaskStateEstimator, adapt: ObsAdapter | None = None):
         self.teacher, self.estimator, self.adapt = teacher, estimator, adapt
         self.version = teacher_cfg.obs_version
-        space = make_env(teacher_cfg.task, obs_mode="state", obs_version=self.version).observation_space
+        space = state_observation_space(teacher_cfg.task, self.version)
         self.teacher_adapt = ObsAdapter(space)
         self.last_estimate: np.ndarray | None = None
         """The last step's task-state estimate (world frame), for diagnostics."""
@@ -89,7 +89,7 @@ class EstimatedTaskObservation(gym.ObservationWrapper):
         super().__init__(env)
         self.estimator, self.version = estimator.eval(), obs_version
         self.camera_adapt = ObsAdapter(env.observation_space)
-        self.observation_space = make_env(task, obs_mode="state", obs_version=obs_version).observation_space
+        self.observation_space = state_observation_space(task, obs_version)
         self.keys = sorted(self.observation_space.spaces)
 
     def observation(self, obs):
