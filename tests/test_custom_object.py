@@ -277,6 +277,34 @@ def test_suite_conventions_set_in_the_description_not_the_mjcf(tmp_path):
         load_custom_object(tmp_path / "deg.json", angle="rad")
 
 
+def test_a_body_whose_content_and_classes_are_included_files_loads(tmp_path):
+    # ROBEL's stations: a licence comment before each file's XML declaration (MuJoCo reads
+    # it, a strict XML parser does not), the object's whole body in a file included inside
+    # a body of the scene, its default classes in a file included at the top; beside them
+    # an include of a file that is not there (the other suite's robot).
+    body = MJCF.split("<worldbody>")[1].split("</worldbody>")[0].replace('<body name="base">',
+                                                                           '<body name="base" childclass="obj">')
+    header = "<!-- licence -->\n<?xml version=\"1.0\"?>\n"
+    (tmp_path / "parts").mkdir()
+    (tmp_path / "parts" / "classes.xml").write_text(
+        header + '<mujocoinclude><compiler angle="radian"/><default><default class="obj">'
+        '<geom rgba="0.2 0.6 0.3 1"/></default></default></mujocoinclude>')
+    (tmp_path / "parts" / "flap_body.xml").write_text(header + f"<mujocoinclude>{body}</mujocoinclude>")
+    (tmp_path / "station.xml").write_text(
+        header + '<mujoco model="station"><include file="their_robot.xml"/><include file="parts/classes.xml"/>'
+        '<worldbody><body name="holder"><include file="parts/flap_body.xml"/></body></worldbody></mujoco>')
+    obj = load_custom_object(write_object(tmp_path, mjcf="station.xml", body="holder"))
+    assert obj.parts["bar"] == "handle" and obj.parts["frame"] == "cabinet"
+    env = OpenDoorEnv(objects=[obj], split="test")
+    env.reset(seed=0)
+    results = [run_episode(env, ScriptedOracle(), seed=s) for s in range(3)]
+    assert sum(r.success for r in results) >= 2, results
+    (tmp_path / "parts" / "flap_body.xml").write_text(
+        header + '<mujocoinclude><include file="parts/flap_body.xml"/></mujocoinclude>')
+    with pytest.raises(ValueError, match="nested deeper"):
+        load_custom_object(write_object(tmp_path, mjcf="station.xml", body="holder"))
+
+
 def test_one_body_of_another_suites_scene_loads_alone(tmp_path):
     # A scene as other suites ship it: the robot's include (absent here), a mocap target,
     # a sensor and a keyframe around the object, whose joint has no name.
