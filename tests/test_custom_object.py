@@ -281,7 +281,7 @@ def test_a_body_whose_content_and_classes_are_included_files_loads(tmp_path):
     # ROBEL's stations: a licence comment before each file's XML declaration (MuJoCo reads
     # it, a strict XML parser does not), the object's whole body in a file included inside
     # a body of the scene, its default classes in a file included at the top; beside them
-    # an include of a file that is not there (the other suite's robot).
+    # an include of a file that is not there, and a robot's file whose mesh is not there.
     body = MJCF.split("<worldbody>")[1].split("</worldbody>")[0].replace('<body name="base">',
                                                                            '<body name="base" childclass="obj">')
     header = "<!-- licence -->\n<?xml version=\"1.0\"?>\n"
@@ -290,9 +290,12 @@ def test_a_body_whose_content_and_classes_are_included_files_loads(tmp_path):
         header + '<mujocoinclude><compiler angle="radian"/><default><default class="obj">'
         '<geom rgba="0.2 0.6 0.3 1"/></default></default></mujocoinclude>')
     (tmp_path / "parts" / "flap_body.xml").write_text(header + f"<mujocoinclude>{body}</mujocoinclude>")
+    (tmp_path / "parts" / "hand.xml").write_text(
+        '<mujocoinclude><asset><mesh name="palm" file="palm_not_shipped.stl"/></asset></mujocoinclude>')
     (tmp_path / "station.xml").write_text(
         header + '<mujoco model="station"><include file="their_robot.xml"/><include file="parts/classes.xml"/>'
-        '<worldbody><body name="holder"><include file="parts/flap_body.xml"/></body></worldbody></mujoco>')
+        '<include file="parts/hand.xml"/><worldbody><body name="hand"><geom type="mesh" mesh="palm"/></body>'
+        '<body name="holder"><include file="parts/flap_body.xml"/></body></worldbody></mujoco>')
     obj = load_custom_object(write_object(tmp_path, mjcf="station.xml", body="holder"))
     assert obj.parts["bar"] == "handle" and obj.parts["frame"] == "cabinet"
     env = OpenDoorEnv(objects=[obj], split="test")

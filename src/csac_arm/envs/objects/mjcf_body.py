@@ -9,7 +9,9 @@ Includes are expanded first where their files are there (ROBEL's stations put a 
 whole body, its meshes and its default classes in included files) and left out where
 they are not (Playground's scenes include the Panda, which its wheel does not ship), as
 MuJoCo resolves them: relative to the main file's folder. Asset paths still resolve
-against the source file's folder. Files that put a comment before their XML declaration
+against the source file's folder, and assets the kept body and the default classes do
+not use are left out (the meshes of a robot an included file declares need not be
+there). Files that put a comment before their XML declaration
 (ROBEL's licence headers), which MuJoCo reads and a strict XML parser refuses, are read.
 """
 
@@ -56,6 +58,32 @@ def expand_includes(elem: ET.Element, folder: Path, depth: int = 0) -> None:
             elem.insert(index + k, sub)
 
 
+_REFERENCES = ("mesh", "material", "hfield", "texture", "skin")
+
+
+def _asset_name(elem: ET.Element) -> str | None:
+    """An asset's name as MuJoCo gives it: its ``name``, else its file's stem (meshes,
+    textures, height fields and skins)."""
+    name = elem.get("name")
+    if name is None and elem.get("file"):
+        name = Path(elem.get("file")).stem
+    return name
+
+
+def prune_assets(model: ET.Element) -> None:
+    """Leave out the assets of ``model`` that neither its worldbody nor its default classes
+    reference, directly or through a kept material."""
+    used = {e.get(k) for section in model if section.tag in ("worldbody", "default")
+            for e in section.iter() for k in _REFERENCES if e.get(k)}
+    assets = [(section, e) for section in model if section.tag == "asset" for e in list(section)]
+    for _, e in assets:
+        if e.tag == "material" and e.get("name") in used:
+            used |= {x.get("texture") for x in e.iter() if x.get("texture")}
+    for section, e in assets:
+        if e.tag in _REFERENCES and _asset_name(e) not in used:
+            section.remove(e)
+
+
 def body_spec(mjcf: Path, body: str) -> mujoco.MjSpec:
     """The MjSpec of ``body``'s subtree in ``mjcf``, alone in its worldbody."""
     source = read_mjcf(mjcf)
@@ -70,6 +98,7 @@ def body_spec(mjcf: Path, body: str) -> mujoco.MjSpec:
             out.append(copy.deepcopy(section))
     world = ET.SubElement(out, "worldbody")
     world.append(copy.deepcopy(bodies[0]))
+    prune_assets(out)
     try:
         spec = mujoco.MjSpec.from_string(ET.tostring(out, encoding="unicode"))
     except Exception as err:  # MuJoCo raises ValueError with the parser's message
