@@ -76,15 +76,10 @@ def main() -> None:
     observe = wrap.part_points
 
     def part_points(obs):
-        d, sc, depth = base.data, base.scene, obs["depth"]
+        d, sc = base.data, base.scene
         target_class = PART_ID[sc.obj.target_part]
-        labels, unc, _ = wrap.segmenter(obs["rgb"], depth)
-        world = W.to_world(W.lift(depth, None, wrap._rays), d.cam_xpos[sc.hand_camera],
-                           d.cam_xmat[sc.hand_camera].reshape(3, 3))
-        tool = W.from_world(world, d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3))
-        background = len(W.PART_CLASSES) - 1
-        far = depth >= W.DEPTH_FAR
-        labels, true = np.where(far, background, labels), np.where(far, background, obs["seg"])
+        tool, world, labels, unc = wrap.part_frame(obs)
+        true = np.where(obs["depth"] >= W.DEPTH_FAR, len(W.PART_CLASSES) - 1, obs["seg"])
         on = labels == target_class
         near = np.linalg.norm(base.target_point() - d.site_xpos[sc.tcp_site]) < NEAR
         for k, s in samplers.items():

@@ -103,8 +103,10 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         self._colour = self.perturb.episode(self._noise)
         return self.observation(obs), info
 
-    def part_points(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
-        """Sampled part points (P * N_s, 3 + C) in the tool frame and the presence flags (P,)."""
+    def part_frame(self, obs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the sampler reads of one camera frame: the lifted pixels in the tool frame and
+        in the world frame (H, W, 3 each), their part labels (background where the depth is
+        at the far plane) and their uncertainty (H, W; zero for true masks)."""
         base = self.env.unwrapped
         depth = obs["depth"]
         if depth.shape != self._rays.shape[:2]:
@@ -121,6 +123,12 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         world = to_world(cam_pts, cam_pos, cam_rot)  # the queue lives in the world frame: the hand moves
         tool = from_world(world, d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3))
         labels = np.where(depth >= DEPTH_FAR, len(PART_CLASSES) - 1, labels)  # background never counts as a part
+        return tool, world, labels, unc
+
+    def part_points(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled part points (P * N_s, 3 + C) in the tool frame and the presence flags (P,)."""
+        tool, world, labels, unc = self.part_frame(obs)
+        d, sc = self.env.unwrapped.data, self.env.unwrapped.scene
         feats, present = self.sampler.sample(tool, labels, unc, consistency_points=world)
         np.clip(feats[:, :3], -POINT_RANGE, POINT_RANGE, out=feats[:, :3])
         # The sample in the world frame, for drawing it on the camera image (videos, demo).
