@@ -1,8 +1,8 @@
 """What each point sampler keeps of a part's learned mask (issue 12's sampler table, read).
 
 The door teacher drives on the true state (so every sampler sees the same frames); at each
-frame within 0.4 m of the handle, one pass of the learned segmenter (K-pass uncertainty)
-labels the hand camera's pixels, and each sampler of ``VARIANTS`` draws its N_s handle
+frame within 0.4 m of the handle, the camera wrapper's own pass of the learned segmenter
+(K-pass uncertainty) labels the hand camera's pixels, and each sampler of ``VARIANTS`` draws its N_s handle
 points from those labels, each keeping its own frame-consistency queue. Per sampler:
 
 - purity: the share of its handle points whose true label (the simulator's) is handle;
@@ -73,30 +73,31 @@ def main() -> None:
     base = env.unwrapped
     samplers = {k: PartPointSampler(v, seed=0) for k, v in VARIANTS.items()}
     rows = {k: dict(purity=[], cover=[], spread=[], centroid_error=[]) for k in VARIANTS}
-    observe = wrap.part_points
+    frame = wrap.part_frame
 
-    def part_points(obs):
+    def part_frame(obs):  # the wrapper's one segmenter pass per frame, read by every sampler too
+        tool, world, labels, unc = frame(obs)
         d, sc = base.data, base.scene
         target_class = PART_ID[sc.obj.target_part]
-        tool, world, labels, unc = wrap.part_frame(obs)
-        true = np.where(obs["depth"] >= W.DEPTH_FAR, len(W.PART_CLASSES) - 1, obs["seg"])
         on = labels == target_class
         near = np.linalg.norm(base.target_point() - d.site_xpos[sc.tcp_site]) < NEAR
+        true = np.where(obs["depth"] >= W.DEPTH_FAR, len(W.PART_CLASSES) - 1, obs["seg"])[on]
+        tool_on, world_on = tool[on], world[on]
         for k, s in samplers.items():
             feats, present = s.sample(tool, labels, unc, consistency_points=world)  # every frame: the queues
             slot = list(s.cfg.parts).index(target_class)
             if not near or on.sum() < 5 or present[slot] < 0.5:
                 continue
             picked = feats[slot * s.cfg.n_points:(slot + 1) * s.cfg.n_points, :3]
-            idx = np.argmin(((tool[on][None] - picked[:, None]) ** 2).sum(-1), axis=1)  # the pixels drawn
-            pts = world[on][idx]
-            rows[k]["purity"].append(float(np.mean(true[on][idx] == target_class)))
-            rows[k]["cover"].append(float(np.sqrt(((world[on][:, None] - pts[None]) ** 2).sum(-1)).min(1).mean()))
+            idx = np.argmin(((tool_on[None] - picked[:, None]) ** 2).sum(-1), axis=1)  # the pixels drawn
+            pts = world_on[idx]
+            rows[k]["purity"].append(float(np.mean(true[idx] == target_class)))
+            rows[k]["cover"].append(float(np.sqrt(((world_on[:, None] - pts[None]) ** 2).sum(-1)).min(1).mean()))
             rows[k]["spread"].append(float(np.linalg.norm(pts.std(0))))
             rows[k]["centroid_error"].append(float(np.linalg.norm(pts.mean(0) - base.target_point())))
-        return observe(obs)
+        return tool, world, labels, unc
 
-    wrap.part_points = part_points
+    wrap.part_frame = part_frame
     teacher_cfg, teacher, _ = load_teacher(args.teacher)
     policy = StateTeacher(teacher, teacher_cfg)
     for e in range(args.episodes):
