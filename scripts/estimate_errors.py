@@ -1,4 +1,4 @@
-"""Where an estimated-state camera policy's estimate is wrong, in closed loop (issue 12).
+r"""Where an estimated-state camera policy's estimate is wrong, in closed loop (issue 12).
 
 Runs a ``csac-arm distill --predict state`` policy file on its validation objects (the run's
 ``val_split``, seeds from 50020: never the test ids) and records at every step, before the

@@ -1,4 +1,4 @@
-"""Rank policies of one task on several validation sets, to choose what ships.
+r"""Rank policies of one task on several validation sets, to choose what ships.
 
 Used where candidates were validated on different object sets (a policy trained on the
 generator's wide ranges validates on wide objects, the shipped one on base objects), so

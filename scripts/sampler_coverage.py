@@ -1,4 +1,4 @@
-"""What each point sampler keeps of a part's learned mask (issue 12's sampler table, read).
+r"""What each point sampler keeps of a part's learned mask (issue 12's sampler table, read).
 
 The door teacher drives on the true state (so every sampler sees the same frames); at each
 frame within 0.4 m of the handle, the camera wrapper's own pass of the learned segmenter
