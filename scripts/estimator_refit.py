@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from csac_arm.envs.objects import PART_ID
-from csac_arm.perception.task_estimator import TaskStateEstimator
+from csac_arm.perception.task_estimator import TaskStateEstimator, estimate_loss
 
 VARIANTS = ("base", "near", "target5")
 NEAR_FLOOR = 0.05  # m: closer frames weigh as much as one at 5 cm
@@ -55,14 +55,15 @@ def main() -> None:
     for _ in range(args.updates):
         idx = torch.as_tensor(rng.integers(0, cut, size=64))
         o, p, m, t = tr["obs"][idx], tr["points"][idx], tr["mask"][idx], ytr[idx]
-        err = (est(o, p, m) - est.normalised_target(t, p, m)).pow(2)
         if args.variant == "base":
-            loss = err.mean()
-        elif args.variant == "target5":
-            loss = (err * row_w).mean() / row_w.mean()
-        else:
-            w = 1.0 / dist_tr[idx].clamp_min(NEAR_FLOOR)
-            loss = (err.mean(1) * w / w.mean()).mean()
+            loss = estimate_loss(est, o, p, m, t)
+        else:  # the same squared errors, weighted
+            err = (est(o, p, m) - est.normalised_target(t, p, m)).pow(2)
+            if args.variant == "target5":
+                loss = (err * row_w).mean() / row_w.mean()
+            else:
+                w = 1.0 / dist_tr[idx].clamp_min(NEAR_FLOOR)
+                loss = (err.mean(1) * w / w.mean()).mean()
         opt.zero_grad()
         loss.backward()
         opt.step()
