@@ -59,7 +59,7 @@ def run(path: str, episodes: int) -> dict:
         b = env.unwrapped
         d, e = np.array(dist), np.array(err)
         rows.append(dict(seed=FIRST_SEED + ep, object=st.object, success=bool(st.success), steps=len(d),
-                         progress=float(b.task_state(1)[14]), closest_m=float(d.min()),
+                         progress=st.progress, closest_m=float(d.min()),
                          error_by_band_m=band_medians(d, e), handle_type=b.scene.obj.params.get("handle_type")))
         print(rows[-1], flush=True)
     by_type = defaultdict(list)
