@@ -48,22 +48,17 @@ def main() -> None:
     est = TaskStateEstimator(tr["obs"].shape[1], tr["points"].shape[2], PART_ID["handle"])
     est.set_normalisation(data["obs"][:cut], data["points"][:cut], data["mask"][:cut], y[:cut])
     opt = torch.optim.Adam(est.parameters(), lr=1e-3)
-    dist_tr = ytr[:, 0:3].norm(dim=1)
     row_w = torch.ones(18)
     row_w[0:3] = 5.0
     t0 = time.time()
     for _ in range(args.updates):
         idx = torch.as_tensor(rng.integers(0, cut, size=64))
         o, p, m, t = tr["obs"][idx], tr["points"][idx], tr["mask"][idx], ytr[idx]
-        if args.variant == "base":
-            loss = estimate_loss(est, o, p, m, t)
-        else:  # the same squared errors, weighted
+        if args.variant in ("base", "near"):  # near: the distill option --near-floor 0.05
+            loss = estimate_loss(est, o, p, m, t, NEAR_FLOOR if args.variant == "near" else None)
+        else:  # target5: the same squared errors, the target rows weighted
             err = (est(o, p, m) - est.normalised_target(t, p, m)).pow(2)
-            if args.variant == "target5":
-                loss = (err * row_w).mean() / row_w.mean()
-            else:
-                w = 1.0 / dist_tr[idx].clamp_min(NEAR_FLOOR)
-                loss = (err.mean(1) * w / w.mean()).mean()
+            loss = (err * row_w).mean() / row_w.mean()
         opt.zero_grad()
         loss.backward()
         opt.step()

@@ -72,6 +72,31 @@ def test_estimator_offsets_its_positions_by_the_target_parts_centroid():
         TaskStateEstimator(4, 3 + c, target_class=c)
 
 
+def test_near_floor_weighs_frames_by_closeness_to_the_target():
+    from csac_arm.perception.task_estimator import estimate_loss
+
+    c = len(PART_CLASSES)
+    est = TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=PART_ID["handle"])
+    pts, mask = torch.zeros(2, 6, 3 + c), torch.ones(2, 6, dtype=torch.bool)
+    y = torch.zeros(2, ESTIMATE_DIM)
+    y[0, 0], y[1, 0] = 0.02, 0.40  # the target 2 cm (under the 5 cm floor) and 40 cm from the tool
+    with torch.no_grad():
+        est.out.weight.zero_(), est.out.bias.zero_()
+        est.y_std.fill_(1.0)
+        est.y_mean.fill_(0.0)
+        est.y_mean[0] = 0.02  # the near frame has no error, the far one 0.38 m on one output
+    far = (0.38**2) / ESTIMATE_DIM
+    flat = torch.zeros(2, 4)
+    assert float(estimate_loss(est, flat, pts, mask, y)) == pytest.approx(far / 2, rel=1e-5)
+    w_near, w_far = 1 / 0.05, 1 / 0.40  # the near frame at the floor
+    weighted = far * w_far / ((w_near + w_far) / 2) / 2
+    assert float(estimate_loss(est, flat, pts, mask, y, near_floor=0.05)) == pytest.approx(weighted, rel=1e-5)
+    with pytest.raises(ValueError, match="near_floor.*predict 'state'"):
+        DistillConfig(teacher="x.pt", near_floor=0.05)
+    with pytest.raises(ValueError, match="near_floor"):
+        DistillConfig(teacher="x.pt", predict="state", near_floor=0.0)
+
+
 def test_predict_must_be_known():
     with pytest.raises(ValueError, match="predict"):
         DistillConfig(teacher="x.pt", predict="reward")

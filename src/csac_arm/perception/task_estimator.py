@@ -179,6 +179,13 @@ class TaskStateEstimator(nn.Module):
         return self.estimate(flat, points, mask)
 
 
-def estimate_loss(est: TaskStateEstimator, flat, points, mask, targets) -> torch.Tensor:
-    """Mean squared error in the normalised space, every output alike."""
-    return (est(flat, points, mask) - est.normalised_target(targets, points, mask)).pow(2).mean()
+def estimate_loss(est: TaskStateEstimator, flat, points, mask, targets, near_floor: float | None = None) -> torch.Tensor:
+    """Mean squared error in the normalised space, every output alike; with ``near_floor``
+    (m) each frame weighs 1 / max(tool-to-target distance, near_floor), the weights of the
+    batch scaled to mean 1 (the near frames decide a grasp: issue 12's drawer failures are
+    5-7 cm target errors on the way in)."""
+    err = (est(flat, points, mask) - est.normalised_target(targets, points, mask)).pow(2)
+    if near_floor is None:
+        return err.mean()
+    w = 1.0 / targets[:, 0:3].norm(dim=1).clamp_min(near_floor)  # targets[:, 0:3]: target in the tool frame
+    return (err.mean(1) * w / w.mean()).mean()

@@ -42,7 +42,7 @@ from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
 
 SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action", "command": False,
-                          "segmenter": ""}
+                          "segmenter": "", "near_floor": None}
 """DistillConfig fields added after runs were saved, at the value those runs had (iteration 0
 as long as the others, the teacher's share halved each iteration), for checkpoints that predate them."""
 
@@ -94,6 +94,10 @@ class DistillConfig:
     predict: str = "action"
     """What the camera student learns: 'action' (it imitates the teacher's actions) or 'state'
     (it estimates the teacher's task state and the teacher acts on the estimate: ``rl.estimate``)."""
+    near_floor: float | None = None
+    """predict 'state': the estimator's loss weighs each frame by 1 / max(tool-to-target
+    distance, near_floor) in metres (``perception.task_estimator.estimate_loss``); None weighs
+    every frame alike."""
 
     def episodes_of(self, iteration: int) -> int:
         """Episodes collected in ``iteration``: ``teacher_episodes`` for iteration 0 where set."""
@@ -123,6 +127,9 @@ class DistillConfig:
             raise ValueError(f"predict must be one of {PREDICT}, got {self.predict!r}")
         if self.predict == "state" and self.centroids:
             raise ValueError("centroids is an option of the action student; the state estimator always has them")
+        if self.near_floor is not None and (self.predict != "state" or not self.near_floor > 0):
+            raise ValueError(f"near_floor weighs the state estimator's frames: it needs predict 'state' and a floor "
+                             f"> 0 m, got predict {self.predict!r}, near_floor {self.near_floor}")
         if self.noise < 0 or self.lr <= 0:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
 

@@ -122,13 +122,14 @@ class StateLabelled:
 
 
 def fit_estimator(est: TaskStateEstimator, data: dict, targets: np.ndarray, updates: int, batch_size: int, rng,
-                  opt) -> float:
-    """``updates`` Adam steps of the estimator on minibatches of (observation, true target)."""
+                  opt, near_floor: float | None = None) -> float:
+    """``updates`` Adam steps of the estimator on minibatches of (observation, true target);
+    ``near_floor``: ``estimate_loss``'s frame weighting by closeness (None: none)."""
     t = {k: torch.as_tensor(v) for k, v in data.items()}
     y, loss = torch.as_tensor(targets), torch.zeros(())
     for _ in range(updates):
         idx = torch.as_tensor(rng.integers(0, len(y), size=batch_size))
-        loss = estimate_loss(est, t["obs"][idx], t["points"][idx], t["mask"][idx], y[idx])
+        loss = estimate_loss(est, t["obs"][idx], t["points"][idx], t["mask"][idx], y[idx], near_floor)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -236,7 +237,7 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
             est.set_normalisation(arrays["obs"], arrays["points"], arrays["mask"], y)
         updates = max(cfg.min_updates, math.ceil(cfg.epochs * len(y) / cfg.batch_size))
         est.train()
-        loss = fit_estimator(est, arrays, y, updates, cfg.batch_size, rng, opt)
+        loss = fit_estimator(est, arrays, y, updates, cfg.batch_size, rng, opt, cfg.near_floor)
         est.eval()
         fitted = target_error(est, arrays, y)
         val = evaluate(composite, val_env, cfg.val_episodes, seed=VALIDATION_SEED)
