@@ -134,7 +134,7 @@ def cmd_train(args) -> int:
                       num_envs=args.num_envs, objects=tuple(args.object or ()),
                       actor_update_after=args.actor_update_after,
                       updates_per_step=args.updates_per_step, start_steps=args.start_steps,
-                      update_after=args.update_after, agent=agent)
+                      update_after=args.update_after, target_noise=args.target_noise, agent=agent)
     out = args.out or f"runs/{args.task}/{args.method}-{args.obs}-s{args.seed}"
     res = Trainer(cfg, out).train()
     evals = [r for r in res["rows"] if r["kind"] == "eval"]
@@ -346,6 +346,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--train-split", default="train", choices=list(TRAIN_SPLITS),
                    help="training objects: the 4 fixed instances, or a fresh sampled instance per episode")
     p.add_argument("--num-envs", type=int, default=1, help="environments collected from at once")
+    p.add_argument("--target-noise", type=float, default=0.0,
+                   help="--obs state: per-episode bias (m, per coordinate, at the handle; doubled 30 cm away) on the "
+                        "target point the agent reads, so that it tolerates a camera's estimate (default 0: none)")
     p.add_argument("--updates-per-step", type=int, default=1, help="gradient updates per env step (UTD)")
     p.add_argument("--start-steps", type=int, default=None, help="uniform random actions first (default 2000; "
                                                                  "0 with --demos)")

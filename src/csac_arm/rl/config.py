@@ -229,6 +229,11 @@ class TrainConfig:
     (obs 'points' or 'points-gt', as the file's own), and the agent observes the state
     observation with the camera's estimate as its 'task' entry (``csac-arm finetune``: RL on
     the composite policy's own inputs). '': the observation is what obs says."""
+    target_noise: float = 0.0
+    """obs 'state': per-coordinate std (m) of a per-episode bias on the target point the
+    agent reads in training and periodic evaluation (``rl.target_noise``: at the handle, twice
+    that 30 cm away), so that the policy tolerates a camera's estimate of it. 0: the true
+    target. ``csac-arm evaluate`` shows a policy the true state."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000
@@ -326,6 +331,9 @@ class TrainConfig:
         if self.estimator and self.obs not in ("points", "points-gt"):
             raise ValueError(f"estimator {self.estimator!r} estimates the task state from part point clouds: it needs "
                              f"obs 'points' or 'points-gt', not {self.obs!r}")
+        if self.target_noise < 0 or (self.target_noise > 0 and self.obs != "state"):
+            raise ValueError(f"target_noise perturbs the state observation's target point: it needs obs 'state' and a "
+                             f"std >= 0 m, got obs {self.obs!r}, target_noise {self.target_noise}")
         if self.init_critics and not self.init_policy:
             raise ValueError("init_critics starts from a run's critics: it needs init_policy (the run's checkpoint.pt)")
         if self.steps <= 0 or self.batch_size <= 0 or self.updates_per_step < 0:
@@ -366,9 +374,9 @@ SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroid
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": "", "estimator": "",
-                      "init_critics": False}
+                      "init_critics": False, "target_noise": 0.0}
 """The same for TrainConfig (version 1's observation; the paper's sampler; no command; the
-shipped segmenter; no estimator; an actor-only init)."""
+shipped segmenter; no estimator; an actor-only init; the true target)."""
 
 
 def train_config_from_dict(d: dict, saved: bool = False) -> TrainConfig:

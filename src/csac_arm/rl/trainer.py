@@ -34,6 +34,7 @@ from .demos import check_demos_fit, load_demos, mixed_batch
 from .env_factory import make_env_for
 from .rollout import env_horizon, evaluate_policy, to_env_action
 from .run_log import RunLog
+from .target_noise import TargetNoise
 
 
 class Trainer:
@@ -42,8 +43,12 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         seed_everything(cfg.seed)
         self.envs = [make_env_for(cfg, cfg.train_split) for _ in range(cfg.num_envs)]
-        self.env = self.envs[0]
         self.eval_env = make_env_for(cfg, cfg.eval_split) if cfg.eval_every > 0 else None
+        if cfg.target_noise > 0:  # the camera's error on the target, in training and in its own evaluations
+            self.envs = [TargetNoise(e, cfg.target_noise, cfg.seed * 1000 + i) for i, e in enumerate(self.envs)]
+            if self.eval_env is not None:
+                self.eval_env = TargetNoise(self.eval_env, cfg.target_noise, cfg.seed * 1000 + 999)
+        self.env = self.envs[0]
         self.adapt = ObsAdapter(self.env.observation_space)
         self.horizon = env_horizon(self.env)
         if cfg.agent.budget_unit == "horizon" and not self.horizon:
