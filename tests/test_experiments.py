@@ -30,9 +30,8 @@ def tiny_experiment(path: Path, **kw) -> Path:
 
 
 def test_shipped_configs_load_and_bad_configs_fail_clearly(tmp_path):
-    for name in ("paper", "cpu", "cpu-scratch", "cpu-scratch-long", "cpu-long", "cpu-scratch-sac", "cpu-scratch-v2",
-                 "cpu-scratch-v2-sac"):
-        exp = load_experiment(ROOT / "configs" / f"{name}.json")
+    for path in sorted((ROOT / "configs").glob("*.json")):  # every shipped experiment, new ones included
+        exp = load_experiment(path)
         assert exp.trials() and all(exp.train_config(*t, demos="d").steps > 0 for t in exp.trials())
     paper = load_experiment(ROOT / "configs" / "paper.json")
     assert len(paper.seeds) == 5 and paper.eval_episodes == 50 and len(paper.trials()) == 45
