@@ -163,3 +163,24 @@ def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch)
     with pytest.raises(ValueError, match="camera estimate"):
         from csac_arm.rl.export import ship_policy
         ship_policy(tmp_path / "policy.pt", tmp_path / "shipped.pt")
+
+
+def test_with_teacher_keeps_the_estimator_and_checks_the_teacher(tmp_path):
+    from csac_arm.rl.estimate import load_estimated_policy, with_teacher
+
+    camera = POLICIES_DIR / "open-drawer-points.pt"
+    teacher = torch.load(POLICIES_DIR / "open-drawer.pt", map_location="cpu", weights_only=False)
+    w = teacher["agent"]["actor"]
+    name = "mean.bias"
+    w[name] = w[name] + 0.5  # another drawer teacher
+    torch.save(teacher, tmp_path / "t.pt")
+    with_teacher(camera, tmp_path / "t.pt", tmp_path / "swapped.pt")
+    _, old = load_estimated_policy(camera)
+    _, new = load_estimated_policy(tmp_path / "swapped.pt")
+    for a, b in zip(old.estimator.state_dict().values(), new.estimator.state_dict().values()):
+        torch.testing.assert_close(a, b)
+    torch.testing.assert_close(dict(new.teacher.actor.named_parameters())[name], w[name])
+    x = torch.zeros(1, new.teacher_adapt.dim)
+    assert not np.allclose(old.teacher.act(x.numpy()[0], deterministic=True), new.teacher.act(x.numpy()[0], deterministic=True))
+    with pytest.raises(ValueError, match="reads 'open-door'"):
+        with_teacher(camera, POLICIES_DIR / "open-door.pt", tmp_path / "bad.pt")

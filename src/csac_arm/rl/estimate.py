@@ -195,6 +195,25 @@ def load_estimated_policy(path: str | Path):
     return train_config_from_dict(state["config"], saved=True), EstimatedStatePolicy(teacher, teacher_cfg, est)
 
 
+def with_teacher(path: str | Path, teacher_file: str | Path, out: str | Path) -> None:
+    """An estimated-state policy file ``out``: the file ``path``'s camera estimator with the
+    state policy ``teacher_file`` acting on it (the estimator learns geometry, whoever drove:
+    a teacher trained to tolerate the estimate's error can replace the one it was fitted
+    beside). The teacher must read the same task state as the old one."""
+    from .distill import load_teacher
+
+    state = read_estimated_policy_file(path)
+    old_cfg, _ = agent_from_state(state["teacher"], f"{path}'s teacher")
+    new_cfg, _, prov = load_teacher(str(teacher_file))
+    if (new_cfg.task, new_cfg.obs_version) != (old_cfg.task, old_cfg.obs_version):
+        raise ValueError(f"teacher {teacher_file} reads {new_cfg.task!r} at obs version {new_cfg.obs_version}; the "
+                         f"estimator of {path} estimates {old_cfg.task!r} at version {old_cfg.obs_version}")
+    provenance = dict(state["provenance"], teacher=str(teacher_file), teacher_provenance=prov, estimator_from=str(path),
+                      note=f"the estimator of {path} with the teacher {teacher_file}")
+    save_checkpoint(Path(out), dict(state, provenance=provenance,
+                                    teacher=torch.load(teacher_file, map_location="cpu", weights_only=False)))
+
+
 def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool = True) -> dict:
     """``run_distill`` for ``cfg.predict == 'state'``: estimator.pt-style policy.pt (the best
     iteration on validation), progress.csv, distill.json and a resumable checkpoint.pt."""
