@@ -11,7 +11,8 @@ keeps every step's true target, estimated target and tool position (world frame,
 task's progress, per episode; ``--analyse-trace FILE.npz`` reads one and splits each
 episode's error on the near approach (tool within 15 cm, the handle not yet moving) into a
 bias (the mean error vector) and a spread about it, beside what a causal running mean of the
-world-frame estimates would have had: whether filtering over frames could help.
+world-frame estimates would have had (whether filtering over frames could help), and the
+bias along the way the part moved, sideways and up.
 
     .venv/bin/python scripts/estimate_errors.py src/csac_arm/rl/policies/open-drawer-points.pt --episodes 30 \
         --json results/distill/estimate-errors/open-drawer-points.json
@@ -105,6 +106,14 @@ def time_structure(steps: np.ndarray) -> dict | None:
         out[name] = float(np.median(np.linalg.norm(f[near] - tgt[near], axis=1)))
     bias = e[near].mean(0)
     out.update(bias_m=float(np.linalg.norm(bias)), spread_m=float(np.sqrt(((e[near] - bias) ** 2).sum(1).mean())))
+    if moved.any():  # the bias along the way the part moved (a drawer's pull), sideways and up
+        start = int(np.argmax(moved))
+        ax = tgt[-1] - tgt[start]
+        if np.linalg.norm(ax) > 1e-3:
+            ax /= np.linalg.norm(ax)
+            lat = np.cross([0.0, 0.0, 1.0], ax)
+            lat /= max(np.linalg.norm(lat), 1e-8)
+            out["bias_axis_lateral_up_m"] = [float(bias @ ax), float(bias @ lat), float(bias[2])]
     return out
 
 
@@ -113,8 +122,11 @@ def analyse_trace(path: str) -> dict:
     z = np.load(path)
     per = {k: r for k in z.files if (r := time_structure(z[k])) is not None}
     keys = ("raw_m", "running_mean_m", "running_mean_near_m", "bias_m", "spread_m")
+    comps = np.array([r["bias_axis_lateral_up_m"] for r in per.values() if "bias_axis_lateral_up_m" in r]).reshape(-1, 3)
     return dict(trace=path, episodes=per, median_over_episodes={k: float(np.median([r[k] for r in per.values()]))
-                                                                for k in keys})
+                                                                for k in keys},
+                bias_axis_lateral_up=dict(episodes=len(comps), median_abs_m=np.median(np.abs(comps), 0).tolist(),
+                                          mean_m=comps.mean(0).tolist()))
 
 
 def main() -> None:
@@ -127,7 +139,7 @@ def main() -> None:
     args = ap.parse_args()
     if args.analyse_trace:
         res = analyse_trace(args.analyse_trace)
-        print(res["median_over_episodes"])
+        print(res["median_over_episodes"], res["bias_axis_lateral_up"])
         if args.json:
             atomic_write_json(args.json, res)
         return
