@@ -27,21 +27,25 @@ def main() -> None:
     ap.add_argument("policy", help="a state-observation policy file")
     ap.add_argument("--stds", type=float, nargs="+", default=[0.0, 0.007, 0.013, 0.02], help="bias std (m) at the handle")
     ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--split", default=None, help="validation split (default the policy's run's val_split)")
     ap.add_argument("--noise-seed", type=int, default=0, help="seed of the biases")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     cfg, agent = load_agent(args.policy)
     if cfg.obs != "state":
         raise SystemExit(f"{args.policy} observes {cfg.obs!r}; the target noise perturbs a state observation")
+    split = args.split or cfg.val_split
+    if split == "test":
+        raise SystemExit("a sensitivity study reads validation objects, never the test ids")
     rows = []
     for std in args.stds:
-        env = TargetNoise(make_env_for(cfg, cfg.val_split), std, args.noise_seed)
+        env = TargetNoise(make_env_for(cfg, split), std, args.noise_seed)
         m = evaluate(AgentPolicy(agent), env, args.episodes, seed=FIRST_SEED)
         rows.append(dict(std_m=std, success_rate=m["success_rate"], energy=m["energy"],
                          steps_to_success=m["steps_to_success"]))
         print(rows[-1], flush=True)
     if args.json:
-        atomic_write_json(args.json, dict(policy=args.policy, split=cfg.val_split, first_seed=FIRST_SEED,
+        atomic_write_json(args.json, dict(policy=args.policy, split=split, first_seed=FIRST_SEED,
                                           episodes=args.episodes, noise_seed=args.noise_seed, rows=rows))
 
 
