@@ -87,10 +87,12 @@ def test_near_floor_weighs_frames_by_closeness_to_the_target():
         est.y_mean[0] = 0.02  # the near frame has no error, the far one 0.38 m on one output
     far = (0.38**2) / ESTIMATE_DIM
     flat = torch.zeros(2, 4)
-    assert float(estimate_loss(est, flat, pts, mask, y)) == pytest.approx(far / 2, rel=1e-5)
+    with torch.no_grad():
+        plain, near = estimate_loss(est, flat, pts, mask, y), estimate_loss(est, flat, pts, mask, y, near_floor=0.05)
+    assert float(plain) == pytest.approx(far / 2, rel=1e-5)
     w_near, w_far = 1 / 0.05, 1 / 0.40  # the near frame at the floor
     weighted = far * w_far / ((w_near + w_far) / 2) / 2
-    assert float(estimate_loss(est, flat, pts, mask, y, near_floor=0.05)) == pytest.approx(weighted, rel=1e-5)
+    assert float(near) == pytest.approx(weighted, rel=1e-5)
     with pytest.raises(ValueError, match="near_floor.*predict 'state'"):
         DistillConfig(teacher="x.pt", near_floor=0.05)
     with pytest.raises(ValueError, match="near_floor"):
