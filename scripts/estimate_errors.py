@@ -58,7 +58,7 @@ def run(path: str, episodes: int, trace: dict | None = None) -> dict:
             target, tcp = b.target_point(), b.data.site_xpos[b.scene.tcp_site]
             dist.append(float(np.linalg.norm(tcp - target)))
             err.append(float(np.linalg.norm(policy.last_estimate[:3] - target)))
-            steps.append(np.concatenate([target, policy.last_estimate[:3], tcp, [b.task_state(1)[14]]]))
+            steps.append(np.concatenate([target, policy.last_estimate[:3], tcp, [b.evaluate()["progress"]]]))
             return a
 
         policy.act = traced
@@ -96,7 +96,8 @@ def time_structure(steps: np.ndarray) -> dict | None:
     tgt, est, tcp = steps[:, 0:3], steps[:, 3:6], steps[:, 6:9]
     d, e = np.linalg.norm(tcp - tgt, axis=1), est - tgt
     moved = np.linalg.norm(np.diff(tgt, axis=0), axis=1) > 1e-4
-    near = (np.arange(len(steps)) < (np.argmax(moved) if moved.any() else len(steps))) & (d < 0.15)
+    start = int(np.argmax(moved)) if moved.any() else len(steps)  # the first step the part moves
+    near = (np.arange(len(steps)) < start) & (d < 0.15)
     if not near.any():
         return None
     out = dict(steps=int(near.sum()), raw_m=float(np.median(np.linalg.norm(e[near], axis=1))))
@@ -106,14 +107,12 @@ def time_structure(steps: np.ndarray) -> dict | None:
         out[name] = float(np.median(np.linalg.norm(f[near] - tgt[near], axis=1)))
     bias = e[near].mean(0)
     out.update(bias_m=float(np.linalg.norm(bias)), spread_m=float(np.sqrt(((e[near] - bias) ** 2).sum(1).mean())))
-    if moved.any():  # the bias along the way the part moved (a drawer's pull), sideways and up
-        start = int(np.argmax(moved))
-        ax = tgt[-1] - tgt[start]
-        if np.linalg.norm(ax) > 1e-3:
-            ax /= np.linalg.norm(ax)
-            lat = np.cross([0.0, 0.0, 1.0], ax)
-            lat /= max(np.linalg.norm(lat), 1e-8)
-            out["bias_axis_lateral_up_m"] = [float(bias @ ax), float(bias @ lat), float(bias[2])]
+    ax = tgt[-1] - tgt[min(start, len(steps) - 1)]  # the bias along the way the part moved (a drawer's pull),
+    if np.linalg.norm(ax) > 1e-3:  # sideways and up
+        ax /= np.linalg.norm(ax)
+        lat = np.cross([0.0, 0.0, 1.0], ax)
+        lat /= max(np.linalg.norm(lat), 1e-8)
+        out["bias_axis_lateral_up_m"] = [float(bias @ ax), float(bias @ lat), float(bias[2])]
     return out
 
 
