@@ -49,3 +49,24 @@ def test_target_noise_needs_a_state_observation_and_reaches_the_trainer(tmp_path
 
     t = Trainer(TrainConfig(task="open-drawer", steps=10, eval_every=5, target_noise=0.01), tmp_path, progress=False)
     assert all(isinstance(e, TargetNoise) for e in t.envs) and isinstance(t.eval_env, TargetNoise)
+
+
+def test_target_noise_resumes_its_biases_and_repeats_them_in_every_evaluation(tmp_path):
+    from csac_arm.rl.trainer import Trainer
+
+    cfg = TrainConfig(task="open-drawer", steps=400, eval_every=0, checkpoint_every=100, start_steps=400,
+                      update_after=400, target_noise=0.01)
+    t = Trainer(cfg, tmp_path, progress=False)
+    t.train(stop_after=150)  # past a checkpoint: the run saves at its episode end
+    t.save()
+    state = t.envs[0].rng.bit_generator.state
+    again = Trainer(cfg, tmp_path, progress=False)
+    assert again.envs[0].rng.bit_generator.state == state  # the next episode's bias as if never stopped
+
+    ev = TargetNoise(make_env("open-drawer", obs_mode="state"), std=0.01, seed=0)
+    ev.reseed(7), ev.reset(seed=0)
+    first = ev.bias.copy()
+    ev.reset(seed=1)
+    assert not np.allclose(ev.bias, first)
+    ev.reseed(7), ev.reset(seed=0)
+    np.testing.assert_array_equal(ev.bias, first)

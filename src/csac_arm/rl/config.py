@@ -233,7 +233,8 @@ class TrainConfig:
     """obs 'state': per-coordinate std (m) of a per-episode bias on the target point the
     agent reads in training and periodic evaluation (``rl.target_noise``: at the handle, twice
     that 30 cm away), so that the policy tolerates a camera's estimate of it. 0: the true
-    target. ``csac-arm evaluate`` shows a policy the true state."""
+    target. Every periodic evaluation draws the same biases; the checkpoint keeps the training
+    envs' stream (an exact resume). ``csac-arm evaluate`` shows a policy the true state."""
     control_mode: str = "joint_delta"
     """'joint_delta' (the paper's) or 'ee_delta'."""
     steps: int = 100_000

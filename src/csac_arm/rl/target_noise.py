@@ -39,8 +39,13 @@ class TargetNoise(gym.ObservationWrapper):
             raise ValueError(f"target noise std must be >= 0 m, got {std}")
         if "task" not in getattr(env.observation_space, "spaces", {}):
             raise ValueError("target noise perturbs a state observation's 'task' entry; this env has none")
-        self.std, self.rng = std, np.random.default_rng(seed)
+        self.std = std
+        self.reseed(seed)
         self.bias = np.zeros(3)
+
+    def reseed(self, seed: int) -> None:
+        """Restart the stream of biases (a periodic evaluation draws the same ones every time)."""
+        self.rng = np.random.default_rng(seed)
 
     def reset(self, **kw):
         self.bias = self.rng.normal(0.0, self.std, 3)

@@ -47,7 +47,7 @@ class Trainer:
         if cfg.target_noise > 0:  # the camera's error on the target, in training and in its own evaluations
             self.envs = [TargetNoise(e, cfg.target_noise, cfg.seed * 1000 + i) for i, e in enumerate(self.envs)]
             if self.eval_env is not None:
-                self.eval_env = TargetNoise(self.eval_env, cfg.target_noise, cfg.seed * 1000 + 999)
+                self.eval_env = TargetNoise(self.eval_env, cfg.target_noise, cfg.seed * 1000 + 999)  # _evaluate reseeds
         self.env = self.envs[0]
         self.adapt = ObsAdapter(self.env.observation_space)
         self.horizon = env_horizon(self.env)
@@ -99,6 +99,8 @@ class Trainer:
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self._env_rng_states = state.get("env_rngs") or [state["env_rng"]]  # env_rng: older checkpoints
+        for e, st in zip(self.envs, state.get("noise_rngs") or []):  # TargetNoise's biases (none in older runs)
+            e.rng.bit_generator.state = st
         self.best = state.get("best")
 
     def save(self) -> None:
@@ -109,6 +111,7 @@ class Trainer:
             recent_det_costs=self.recent_det_costs, env_episodes=self.env_episodes,
             next_eval=self._next_eval, next_ckpt=self._next_ckpt, rng=self.rng.bit_generator.state, best=self.best,
             torch_rng=torch.get_rng_state(), env_rngs=[e.unwrapped.np_random.bit_generator.state for e in self.envs],
+            noise_rngs=[e.rng.bit_generator.state for e in self.envs if isinstance(e, TargetNoise)],
             config=asdict(self.cfg)))
         self.log.write_csv()
 
@@ -261,6 +264,8 @@ class Trainer:
         bar.set_postfix(ret=f"{ep.ret:.1f}", succ=int(ep.success), lam=f"{self.agent.lam:.3f}")
 
     def _evaluate(self) -> dict:
+        if isinstance(self.eval_env, TargetNoise):  # the same biases every evaluation, as the same objects
+            self.eval_env.reseed(self.cfg.seed * 1000 + 999)
         res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes, seed=self.cfg.eval_seed)
         self.log.add(dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s,
                           **{f"eval_{k}": v for k, v in res.items()}), "eval")
