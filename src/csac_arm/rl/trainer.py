@@ -47,7 +47,7 @@ class Trainer:
         if cfg.target_noise > 0:  # the camera's error on the target, in training and in its own evaluations
             self.envs = [TargetNoise(e, cfg.target_noise, cfg.seed * 1000 + i) for i, e in enumerate(self.envs)]
             if self.eval_env is not None:
-                self.eval_env = TargetNoise(self.eval_env, cfg.target_noise, cfg.seed * 1000 + 999)  # _evaluate reseeds
+                self.eval_env = TargetNoise(self.eval_env, cfg.target_noise, self._eval_noise_seed)
         self.env = self.envs[0]
         self.adapt = ObsAdapter(self.env.observation_space)
         self.horizon = env_horizon(self.env)
@@ -76,6 +76,11 @@ class Trainer:
     @property
     def rows(self) -> list[dict]:
         return self.log.rows
+
+    @property
+    def _eval_noise_seed(self) -> int:
+        """Seed of the periodic evaluations' target biases (``TargetNoise``), the same each time."""
+        return self.cfg.seed * 1000 + 999
 
     # ------------------------------------------------------------------ persistence
     @property
@@ -265,7 +270,7 @@ class Trainer:
 
     def _evaluate(self) -> dict:
         if isinstance(self.eval_env, TargetNoise):  # the same biases every evaluation, as the same objects
-            self.eval_env.reseed(self.cfg.seed * 1000 + 999)
+            self.eval_env.reseed(self._eval_noise_seed)
         res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes, seed=self.cfg.eval_seed)
         self.log.add(dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s,
                           **{f"eval_{k}": v for k, v in res.items()}), "eval")
