@@ -195,6 +195,20 @@ def cmd_finetune(args) -> int:
     return 0
 
 
+def cmd_adapt(args) -> int:
+    from .rl.adapt import AdaptConfig, run_adapt
+
+    cfg = AdaptConfig(policy=args.policy, seed=args.seed, iterations=args.iterations, episodes=args.episodes,
+                      noise=args.noise, lr=args.lr, val_episodes=args.val_episodes)
+    out = args.out or f"runs/adapt/{Path(args.policy).stem}-s{args.seed}"
+    res = run_adapt(cfg, out)
+    best = res["history"][res["best_iteration"] + 1]
+    print(f"{out}/policy.pt: iteration {res['best_iteration']} (-1: as it came), validation success "
+          f"{100 * best['val_success_rate']:.0f} % ({cfg.val_episodes} episodes on sampled objects), "
+          f"energy {best['val_energy']:.1f}")
+    return 0
+
+
 def cmd_dagger(args) -> int:
     from .rl.config import AgentConfig, TrainConfig
     from .rl.dagger import DaggerConfig, run_dagger
@@ -428,6 +442,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="run folder (default runs/finetune/POLICY-sSEED); re-run to resume")
     p.set_defaults(func=cmd_finetune)
+
+    p = sub.add_parser("adapt", help="fit the actor of a camera policy of the state route (distill --predict state) "
+                                     "to its own camera estimate: DAgger with its teacher's true-state actions as "
+                                     "labels (resumable)")
+    p.add_argument("policy", help="the estimated-state policy file (e.g. src/csac_arm/rl/policies/open-drawer-points.pt)")
+    p.add_argument("--iterations", type=int, default=6)
+    p.add_argument("--episodes", type=int, default=30, help="episodes collected per iteration")
+    p.add_argument("--noise", type=float, default=0.1, help="std of the noise on executed actions")
+    p.add_argument("--lr", type=float, default=3e-4)
+    p.add_argument("--val-episodes", type=int, default=30, help="validation episodes (sampled objects) that pick "
+                                                               "the iteration written")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="run folder (default runs/adapt/POLICY-sSEED); re-run to resume")
+    p.set_defaults(func=cmd_adapt)
 
     p = sub.add_parser("evaluate", help="the paper's metrics of a checkpoint on held-out objects (JSON + table)")
     p.add_argument("checkpoint", help="a run folder, its checkpoint.pt, or a shipped policy file")
