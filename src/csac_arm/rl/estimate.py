@@ -197,9 +197,11 @@ def load_estimated_policy(path: str | Path):
 
 def with_teacher(path: str | Path, teacher_file: str | Path, out: str | Path) -> None:
     """An estimated-state policy file ``out``: the file ``path``'s camera estimator with the
-    state policy ``teacher_file`` acting on it (the estimator learns geometry, whoever drove:
-    a teacher trained to tolerate the estimate's error can replace the one it was fitted
-    beside). The teacher must read the same task state as the old one."""
+    state policy ``teacher_file`` acting on it. The labels are geometry, but DAgger fitted
+    them on the states its own teacher visits, and another teacher drives elsewhere: on the
+    drawer both teachers tried lost 14-63 points (results/adapt/README.md). A quick test of a
+    teacher, not a substitute for its own distillation. The teacher must read the same task
+    state as the old one."""
     from .distill import load_teacher
 
     state = read_estimated_policy_file(path)
