@@ -104,6 +104,11 @@ def _save(out: Path, camera, tcfg, actor, est, prov: dict) -> None:
     save_estimated_policy(out / "policy.pt", camera, est, str(out / "actor.pt"), prov)
 
 
+def _summary(out: Path, cfg: AdaptConfig, commits: list, best: tuple, history: list) -> None:
+    atomic_write_json(out / "adapt.json", dict(config=asdict(cfg), git_commit=commits[0], resumed_commits=commits[1:],
+                                               best_iteration=best[1], history=history))
+
+
 def run_adapt(cfg: AdaptConfig, out: str | Path, progress: bool = True) -> dict:
     """Fit ``cfg.policy``'s actor to its camera estimate into ``out``: policy.pt (the best
     iteration on validation, an estimated-state file), actor.pt, progress.csv, adapt.json and
@@ -176,9 +181,7 @@ def run_adapt(cfg: AdaptConfig, out: str | Path, progress: bool = True) -> dict:
         save_checkpoint(ckpt, dict(config=asdict(cfg), agent=dict(actor=actor.actor.state_dict()), opt=opt.state_dict(),
                                    rng=rng.bit_generator.state, torch_rng=torch.get_rng_state(), x=xs, y=ys, xt=xts,
                                    history=history, best=best, commits=commits))
-        atomic_write_json(out / "adapt.json", dict(config=asdict(cfg), git_commit=commits[0], resumed_commits=commits[1:],
-                                                   best_iteration=best[1], history=history))
+        _summary(out, cfg, commits, best, history)
+    _summary(out, cfg, commits, best, history)
     atomic_write_csv(out / "progress.csv", history)
-    atomic_write_json(out / "adapt.json", dict(config=asdict(cfg), git_commit=commits[0], resumed_commits=commits[1:],
-                                               best_iteration=best[1], history=history))
     return dict(out=str(out), best_iteration=best[1], history=history)
