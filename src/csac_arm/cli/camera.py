@@ -50,7 +50,7 @@ def cmd_adapt(args) -> int:
     from ..rl.adapt import AdaptConfig, run_adapt
 
     cfg = AdaptConfig(policy=args.policy, seed=args.seed, iterations=args.iterations, episodes=args.episodes,
-                      noise=args.noise, lr=args.lr, val_episodes=args.val_episodes)
+                      noise=args.noise, lr=args.lr, val_episodes=args.val_episodes, anchor=not args.no_anchor)
     out = args.out or f"runs/adapt/{Path(args.policy).stem}-s{args.seed}"
     res = run_adapt(cfg, out)
     best = res["history"][res["best_iteration"] + 1]
@@ -160,5 +160,7 @@ def add_camera_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--val-episodes", type=int, default=30, help="validation episodes (sampled objects) that pick "
                                                                "the iteration written")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-anchor", action="store_true", help="fit the estimate's frames only, without the teacher's "
+                                                            "true-state inputs beside them (AdaptConfig.anchor)")
     p.add_argument("--out", default=None, help="run folder (default runs/adapt/POLICY-sSEED); re-run to resume")
     p.set_defaults(func=cmd_adapt)
