@@ -37,7 +37,7 @@ from .buffer import ObsAdapter
 from .checkpoint import agent_from_state, git_commit, load_checkpoint, save_checkpoint, save_policy
 from .config import VALIDATION_SEED, train_config_from_dict
 from .dagger import record_iteration, regress
-from .distill import TeacherLabelled
+from .distill import TeacherLabelled, restore_streams
 from .env_factory import make_env_for
 from .estimate import estimator_from_state, read_estimated_policy_file, save_estimated_policy
 from .rollout import AgentPolicy, evaluate, run_episode
@@ -88,8 +88,9 @@ class _Recorded(TeacherLabelled):
         self.true_inputs: list[np.ndarray] = []
 
     def act(self, obs) -> np.ndarray:
-        self.true_inputs.append(self.teacher_adapt(self.base.state_observation(self.version))[0])
-        return super().act(obs)
+        a = super().act(obs)
+        self.true_inputs.append(self.last_input)
+        return a
 
 
 def _mse(agent, x: np.ndarray, y: np.ndarray) -> float:
@@ -102,11 +103,6 @@ def _save(out: Path, camera, tcfg, actor, est, prov: dict) -> None:
     """policy.pt (an estimated-state file: the estimator, the adapted actor) and actor.pt."""
     save_policy(out / "actor.pt", tcfg, actor, prov)
     save_estimated_policy(out / "policy.pt", camera, est, str(out / "actor.pt"), prov)
-
-
-def _summary(out: Path, cfg: AdaptConfig, commits: list, best: tuple, history: list) -> None:
-    atomic_write_json(out / "adapt.json", dict(config=asdict(cfg), git_commit=commits[0], resumed_commits=commits[1:],
-                                               best_iteration=best[1], history=history))
 
 
 def run_adapt(cfg: AdaptConfig, out: str | Path, progress: bool = True) -> dict:
@@ -136,11 +132,8 @@ def run_adapt(cfg: AdaptConfig, out: str | Path, progress: bool = True) -> dict:
         if same(r["config"]) != same(asdict(cfg)):
             raise ValueError(f"{ckpt} is a run of another config ({r['config']}); use a new --out")
         actor.actor.load_state_dict(r["agent"]["actor"])
-        opt.load_state_dict(r["opt"])
-        rng.bit_generator.state = r["rng"]
-        torch.set_rng_state(r["torch_rng"])
+        commits = restore_streams(r, rng, opt, commit)
         x, y, xt, history, best = list(r["x"]), list(r["y"]), list(r["xt"]), r["history"], r["best"]
-        commits = r["commits"] + ([commit] if commit not in r["commits"] else [])
         t0 = time.perf_counter() - history[-1]["wall_s"]
     else:
         x, y, xt, history, commits, t0 = [], [], [], [], [commit], time.perf_counter()
@@ -181,7 +174,7 @@ def run_adapt(cfg: AdaptConfig, out: str | Path, progress: bool = True) -> dict:
         save_checkpoint(ckpt, dict(config=asdict(cfg), agent=dict(actor=actor.actor.state_dict()), opt=opt.state_dict(),
                                    rng=rng.bit_generator.state, torch_rng=torch.get_rng_state(), x=xs, y=ys, xt=xts,
                                    history=history, best=best, commits=commits))
-        _summary(out, cfg, commits, best, history)
-    _summary(out, cfg, commits, best, history)
+        atomic_write_json(out / "adapt.json", dict(config=asdict(cfg), git_commit=commits[0], resumed_commits=commits[1:],
+                                                   best_iteration=best[1], history=history))
     atomic_write_csv(out / "progress.csv", history)
     return dict(out=str(out), best_iteration=best[1], history=history)

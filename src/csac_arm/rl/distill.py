@@ -151,7 +151,7 @@ class TeacherLabelled:
         self.teacher_acts = bool(self.rng.uniform() < self.beta)
 
     def act(self, obs) -> np.ndarray:
-        vec = self.teacher_adapt(self.base.state_observation(self.version))[0]
+        self.last_input = vec = self.teacher_adapt(self.base.state_observation(self.version))[0]
         label = to_env_action(self.teacher.act(vec, deterministic=True), self.low, self.high).astype(np.float32)
         self.labels.append(label)
         a = label if self.teacher_acts else self.student.act(obs)
@@ -182,16 +182,22 @@ def regress(agent: Agent, data: dict, labels: np.ndarray, updates: int, batch_si
     return float(mse.detach())
 
 
+def restore_streams(resume: dict, rng, opt, commit: str) -> list[str]:
+    """Restore the checkpoint ``resume``'s optimiser and random streams into ``opt`` and
+    ``rng`` (and torch's); the commits the run has run at, this one ``commit`` included."""
+    opt.load_state_dict(resume["opt"])
+    rng.bit_generator.state = resume["rng"]
+    torch.set_rng_state(resume["torch_rng"])
+    return resume["commits"] + ([commit] if commit not in resume["commits"] else [])
+
+
 def loop_state(resume: dict | None, rng, opt, commit: str):
     """(data, labels, history, best, t0, first iteration, commits) of a new run, or of the
     checkpoint ``resume`` (whose optimiser and random streams are restored into ``opt``, ``rng``)."""
     if resume is None:
         return {k: [] for k in ("obs", "points", "mask")}, [], [], None, time.perf_counter(), 0, [commit]
-    opt.load_state_dict(resume["opt"])
-    rng.bit_generator.state = resume["rng"]
-    torch.set_rng_state(resume["torch_rng"])
+    commits = restore_streams(resume, rng, opt, commit)
     history = resume["history"]
-    commits = resume["commits"] + ([commit] if commit not in resume["commits"] else [])
     return ({k: list(v) for k, v in resume["data"].items()}, list(resume["labels"]), history, resume["best"],
             time.perf_counter() - history[-1]["wall_s"], len(history), commits)
 
