@@ -152,6 +152,13 @@ def _save(fig, path: Path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def _kilo_steps(ax) -> None:
+    """Env-step ticks as 50k, 100k: six-digit labels run into each other on a narrow panel."""
+    from matplotlib.ticker import FuncFormatter
+
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x else "0"))
+
+
 def _groups(trials, task, init):
     return [(m, [t for t in trials if t["task"] == task and t["init"] == init and t["method"] == m])
             for m in METHODS]
@@ -216,6 +223,7 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
                 ax2.legend(fontsize=8, loc="center right")
             ax.set_title(task)
             ax.set_xlabel("env steps")
+            _kilo_steps(ax)
             ax.set_ylabel("constraint cost per horizon step" if horizon else "constraint cost per step")
         axes[0][0].legend(fontsize=8)
         fig.suptitle(f"Training constraint cost and lambda, mean over seeds ({init}-initialised)", y=1.03)
@@ -239,6 +247,8 @@ def figures(trials: list[dict], out: Path) -> list[Path]:
                             ax.fill_between(x, mu - sd, mu + sd, color=COLOR[m], alpha=0.12)
                 ax.set_title(task)
                 ax.set_xlabel(xlabel)
+                if xkey == "step":
+                    _kilo_steps(ax)
                 ax.set_ylabel(ylabel)
             axes[0][0].legend(fontsize=7)
             fig.suptitle(f"{ylabel} (mean ± std over seeds)", y=1.03)
