@@ -17,7 +17,7 @@ e.g. ``--hide cabinet`` on generated drawers asks whether a carcass-less front i
 
     .venv/bin/python scripts/estimate_ablation.py src/csac_arm/rl/policies/open-drawer-points.pt \
         --object examples/foreign/playground_cabinet.json --episodes 20 \
-        --replace none --replace target --replace target,quat --json results/foreign/estimate-ablation.json
+        --replace none --replace target --replace target,quat --json ablation.json
 """
 
 from __future__ import annotations
@@ -70,12 +70,11 @@ def run_condition(path: str, spec: str, objects: tuple[str, ...], split: str, ep
         cfg = dataclasses.replace(cfg, obs="points-gt", segmenter="")
     env = make_env_for(cfg, split, objects=objects or None)
     estimate = policy.estimate
+    idx = field_indices(spec, 19 if policy.version >= 2 else 16)
 
     def partly_true(obs):
         est = estimate(hidden(obs, hide)).copy()
-        true = env.unwrapped.task_state(policy.version)
-        idx = field_indices(spec, len(est))
-        est[idx] = true[idx]
+        est[idx] = env.unwrapped.task_state(policy.version)[idx]
         return est
 
     policy.estimate = partly_true
