@@ -26,14 +26,12 @@ import argparse
 import dataclasses
 import time
 
-import numpy as np
-
 from csac_arm.common.io import atomic_write_json
 from csac_arm.envs.objects import PART_CLASSES
 from csac_arm.perception.sampling import OBJECT_PARTS
 from csac_arm.rl.env_factory import make_env_for
 from csac_arm.rl.estimate import load_estimated_policy
-from csac_arm.rl.rollout import run_episode
+from csac_arm.rl.rollout import evaluate
 
 FIELDS = {"target": (0, 1, 2, 16, 17, 18), "quat": (3, 4, 5, 6), "axis": (7, 8, 9), "anchor": (10, 11, 12),
           "qpg": (13, 14, 15)}
@@ -78,14 +76,9 @@ def run_condition(path: str, spec: str, objects: tuple[str, ...], split: str, ep
         return est
 
     policy.estimate = partly_true
-    t0, rows = time.time(), []
-    for ep in range(episodes):
-        st = run_episode(env, policy, seed=ep)
-        rows.append(dict(seed=ep, success=bool(st.success), energy=st.energy, progress=st.progress,
-                         steps_to_success=st.steps_to_success))
-    out = dict(replace=spec, gt_masks=gt_masks, hide=list(hide), episodes=episodes,
-               success_rate=float(np.mean([r["success"] for r in rows])),
-               energy=float(np.mean([r["energy"] for r in rows])), wall_s=round(time.time() - t0, 1), rows=rows)
+    t0 = time.time()
+    metrics = evaluate(policy, env, episodes, seed=0, per_episode=True)  # seeds 0 .. episodes-1
+    out = dict(replace=spec, gt_masks=gt_masks, hide=list(hide), wall_s=round(time.time() - t0, 1), **metrics)
     tag = ("true masks, " if gt_masks else "") + ("hidden " + "+".join(hide) + ", " if hide else "")
     print(f"{tag}replace {spec}: success {out['success_rate']:.2f}, energy {out['energy']:.1f} ({out['wall_s']:.0f} s)",
           flush=True)

@@ -143,6 +143,8 @@ class TeacherLabelled:
         space = state_observation_space(teacher_cfg.task, self.version)
         self.teacher_adapt = ObsAdapter(space)
         self.labels: list[np.ndarray] = []
+        self.last_input: np.ndarray | None = None
+        """The teacher's true-state input of the last step (``adapt`` records it)."""
 
     def reset(self, env) -> None:
         self.base = env.unwrapped
