@@ -74,13 +74,55 @@ def test_base_instances_are_what_the_results_were_measured_on(category):
     assert hashlib.sha256("\n".join(rows).encode()).hexdigest()[:16] == BASE_DIGESTS[category]
 
 
+# Digests of the first 30 sampled ids of the wide family (names, parameters and compiled geoms),
+# taken before the 'wider' family was added: the committed wide-validation figures stay reproducible.
+WIDE_DIGESTS = {"door": "149511418f5b7adf", "drawer": "b44faf4b5d55b664", "valve": "58d005b4047ac49a"}
+
+
+@pytest.mark.parametrize("category", CATEGORIES)
+def test_wide_instances_are_what_the_results_were_measured_on(category):
+    import hashlib
+    import json
+
+    rows = []
+    for i in range(1_000_000, 1_000_030):
+        o = make_object(category, i, family="wide")
+        m = o.spec.compile()
+        geo = np.round(np.concatenate([m.geom_size.ravel(), m.geom_pos.ravel(), m.geom_type.ravel()]), 6).tolist()
+        rows.append(json.dumps(_rounded([o.name, o.target, list(o.init_range), o.params, geo])))
+    assert hashlib.sha256("\n".join(rows).encode()).hexdigest()[:16] == WIDE_DIGESTS[category]
+
+
+def test_wider_drawers_have_the_fronts_the_wide_ones_lack():
+    import mujoco
+
+    rng = np.random.default_rng(0)
+    drawers = [make_object("drawer", draw_instance("sample-wider", rng), family="wider") for _ in range(80)]
+    assert all(o.name.startswith("drawer-wider-") for o in drawers)
+    bars = [o for o in drawers if o.params["handle_type"] == "bar"]
+    assert {o.params["square"] for o in bars} == {True, False} and {o.params["posts"] for o in bars} == {True, False}
+    bare = [o for o in drawers if o.params["bare"]]
+    assert 0 < len(bare) < len(drawers)
+    for o in bare:  # the target's front panel and its handle, nothing else
+        assert "cabinet" not in o.parts.values() and o.spec.compile().njnt == 1
+    for o in bars:
+        m = o.spec.compile()
+        handle = [g for g in range(m.ngeom) if o.parts.get(m.geom(g).name) == "handle"]
+        boxes = [g for g in handle if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+        assert bool(boxes) == o.params["square"]
+        # a drawer of n fronts has n bars, each the bar alone or the bar on two posts
+        assert len(handle) == (1 if o.params["bare"] else o.params["n_drawers"]) * (3 if o.params["posts"] else 1)
+    with pytest.raises(ValueError, match="unknown object family 'widest'"):
+        make_object("drawer", 1_000_000, family="widest")
+
+
 def test_wide_objects_reach_past_the_base_ranges_and_keep_their_own_names():
     from csac_arm.envs.objects.handles import PAD_CLEARANCE, STANDOFF
 
     rng = np.random.default_rng(0)
     ids = [draw_instance("sample-wide", rng) for _ in range(60)]
-    doors = [make_object("door", i, wide=True) for i in ids]
-    drawers = [make_object("drawer", i, wide=True) for i in ids]
+    doors = [make_object("door", i, family="wide") for i in ids]
+    drawers = [make_object("drawer", i, family="wide") for i in ids]
     assert doors[0].name == f"door-wide-{ids[0]}" != make_object("door", ids[0]).name  # scene cache keys differ
     standoffs = [o.params["standoff"] for o in doors + drawers]
     assert min(standoffs) < 0.03 and max(standoffs) > STANDOFF

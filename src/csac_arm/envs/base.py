@@ -37,7 +37,7 @@ from gymnasium import spaces
 from ..common.config import RewardScales, TaskConfig
 from . import kinematics, robot
 from .camera import PartCamera
-from .objects import SPLITS, ArticulatedObject, draw_instance, make_object
+from .objects import SPLIT_FAMILY, SPLITS, ArticulatedObject, draw_instance, make_object
 from .observe import OBS_MODES, OBS_VERSION, ObservationMixin
 from .scene import Scene, compile_scene
 
@@ -106,13 +106,13 @@ class ArmTaskEnv(ObservationMixin, gym.Env):
         if self._objects is not None:
             idx = int(options.get("object_index", self.np_random.integers(len(self._objects))))
             return self._objects[idx]
-        wide = self.split == "sample-wide"
+        family = SPLIT_FAMILY[self.split]
         if "instance_id" in options:
-            return make_object(self.category, int(options["instance_id"]), wide=wide)
+            return make_object(self.category, int(options["instance_id"]), family=family)
         if self._instance_ids is not None:
             return make_object(self.category, int(self._instance_ids[self.np_random.integers(len(self._instance_ids))]),
-                               wide=wide)
-        return make_object(self.category, draw_instance(self.split, self.np_random), wide=wide)
+                               family=family)
+        return make_object(self.category, draw_instance(self.split, self.np_random), family=family)
 
     def _load(self, obj: ArticulatedObject) -> None:
         if obj.scene_key in self._scenes:

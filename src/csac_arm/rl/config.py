@@ -32,7 +32,7 @@ POINT_OBS = ("points-gt", "points")
 VALIDATION_SEED = 50_000
 """First episode seed of validation episodes: objects freshly sampled ('sample' split, never
 a held-out test id). Models are selected on these, never on the test episodes reported."""
-TRAIN_SPLITS = ("train", "sample", "sample-wide")
+TRAIN_SPLITS = ("train", "sample", "sample-wide", "sample-wider")
 """Object splits a run may train on (never the held-out 'test')."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
@@ -272,8 +272,9 @@ class TrainConfig:
     so that the learning curve shows the policy's change, not the draw of objects."""
     train_split: str = "train"
     """Object split of the training env: 'train' (the 4 fixed training instances per task),
-    'sample' (a fresh procedural instance every episode, never a held-out id) or
-    'sample-wide' (the same from the generator's wide ranges; README "Objects")."""
+    'sample' (a fresh procedural instance every episode, never a held-out id),
+    'sample-wide' (the same from the generator's wide ranges) or 'sample-wider' (the wide
+    ranges plus bars without posts, square bars and bare drawer fronts; README "Objects")."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
     keep_best: bool = False
@@ -366,8 +367,8 @@ class TrainConfig:
     @property
     def val_split(self) -> str:
         """The split of this run's validation episodes: fresh objects of its training
-        distribution ('sample-wide' for a run that trains there, else 'sample')."""
-        return "sample-wide" if self.train_split == "sample-wide" else "sample"
+        distribution (the sampled split it trains on; 'sample' for 'train')."""
+        return "sample" if self.train_split == "train" else self.train_split
 
 
 SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",

@@ -35,7 +35,7 @@ from ..envs import state_observation_space
 from .agent import Agent
 from .buffer import ObsAdapter
 from .checkpoint import git_commit, load_agent, load_checkpoint, save_checkpoint, save_policy, teacher_provenance
-from .config import POINT_OBS, VALIDATION_SEED, TrainConfig
+from .config import POINT_OBS, TRAIN_SPLITS, VALIDATION_SEED, TrainConfig
 from .dagger import record_iteration
 from .env_factory import make_env_for
 from .networks import LOG_STD_MAX, LOG_STD_MIN
@@ -94,6 +94,9 @@ class DistillConfig:
     predict: str = "action"
     """What the camera student learns: 'action' (it imitates the teacher's actions) or 'state'
     (it estimates the teacher's task state and the teacher acts on the estimate: ``rl.estimate``)."""
+    train_split: str | None = None
+    """Objects of the student's episodes (``TRAIN_SPLITS``), its validation's too
+    (``TrainConfig.val_split``); None: the teacher's."""
     near_floor: float | None = None
     """predict 'state': the estimator's loss weighs each frame by 1 / max(tool-to-target
     distance, near_floor) in metres (``perception.task_estimator.estimate_loss``); None weighs
@@ -109,7 +112,7 @@ class DistillConfig:
         agent = replace(teacher_cfg.agent, encoder="auto", compile=False, precision="auto",
                         point_centroids=self.centroids)
         return replace(teacher_cfg, obs=self.obs, sampler=self.sampler, command=self.command,
-                       segmenter=self.segmenter, seed=self.seed,
+                       segmenter=self.segmenter, seed=self.seed, train_split=self.train_split or teacher_cfg.train_split,
                        keep_best=False, demos=None, bc_steps=0, critic_warmup=0, init_policy=None, agent=agent)
 
     def __post_init__(self):
@@ -132,6 +135,8 @@ class DistillConfig:
                              f"> 0 m, got predict {self.predict!r}, near_floor {self.near_floor}")
         if self.noise < 0 or self.lr <= 0:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
+        if self.train_split is not None and self.train_split not in TRAIN_SPLITS:
+            raise ValueError(f"train_split must be one of {TRAIN_SPLITS} (or None: the teacher's), got {self.train_split!r}")
 
 
 class TeacherLabelled:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import CATEGORIES, PART_CLASSES, PART_ID, ArticulatedObject, instance_rng
+from .base import CATEGORIES, FAMILIES, PART_CLASSES, PART_ID, ArticulatedObject, instance_rng
 from .custom import load_custom_object
 from .door import make_door
 from .drawer import make_drawer
@@ -22,17 +22,21 @@ from .valve import make_valve
 TRAIN_IDS = (0, 1, 2, 3)
 TEST_IDS = tuple(range(1000, 1020))
 SAMPLE_MIN_ID = 1_000_000
-SPLITS = ("train", "test", "sample", "sample-wide")
+SPLIT_FAMILY = {"train": "base", "test": "base", "sample": "base", "sample-wide": "wide", "sample-wider": "wider"}
+"""Each split's range family (``FAMILIES``)."""
+SPLITS = tuple(SPLIT_FAMILY)
 
 _MAKERS = {"door": make_door, "drawer": make_drawer, "valve": make_valve}
 
 
-def make_object(category: str, instance_id: int, wide: bool = False) -> ArticulatedObject:
-    """Build object ``instance_id`` of ``category`` ('door', 'drawer' or 'valve'), from
-    the wide ranges if ``wide`` (the 'sample-wide' split)."""
+def make_object(category: str, instance_id: int, family: str = "base") -> ArticulatedObject:
+    """Build object ``instance_id`` of ``category`` ('door', 'drawer' or 'valve') from the
+    ranges of ``family`` (``FAMILIES``; a split's is ``SPLIT_FAMILY[split]``)."""
     if category not in _MAKERS:
         raise ValueError(f"unknown object category {category!r}; known: {sorted(_MAKERS)}")
-    return _MAKERS[category](int(instance_id), wide=wide)
+    if family not in FAMILIES:
+        raise ValueError(f"unknown object family {family!r}; known: {FAMILIES}")
+    return _MAKERS[category](int(instance_id), family=family)
 
 
 def split_ids(split: str) -> tuple[int, ...]:
@@ -41,12 +45,13 @@ def split_ids(split: str) -> tuple[int, ...]:
         return TRAIN_IDS
     if split == "test":
         return TEST_IDS
-    raise ValueError(f"split {split!r} has no fixed ids; fixed splits: train, test (or use 'sample' or 'sample-wide')")
+    raise ValueError(f"split {split!r} has no fixed ids; fixed splits: train, test (or a sampled one: "
+                     f"{[s for s in SPLITS if s.startswith('sample')]})")
 
 
 def draw_instance(split: str, rng: np.random.Generator) -> int:
     """An instance id of ``split`` drawn with ``rng``."""
-    if split in ("sample", "sample-wide"):
+    if split.startswith("sample") and split in SPLITS:
         return int(rng.integers(SAMPLE_MIN_ID, 2**31 - 1))
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; known: {SPLITS}")
@@ -54,5 +59,6 @@ def draw_instance(split: str, rng: np.random.Generator) -> int:
     return int(ids[rng.integers(len(ids))])
 
 
-__all__ = ["ArticulatedObject", "CATEGORIES", "PART_CLASSES", "PART_ID", "SPLITS", "TEST_IDS", "TRAIN_IDS",
+__all__ = ["ArticulatedObject", "CATEGORIES", "FAMILIES", "PART_CLASSES", "PART_ID", "SPLITS", "SPLIT_FAMILY",
+           "TEST_IDS", "TRAIN_IDS",
            "draw_instance", "instance_rng", "load_custom_object", "make_object", "split_ids"]

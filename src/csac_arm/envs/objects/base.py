@@ -79,10 +79,18 @@ def instance_rng(category: str, instance_id: int) -> np.random.Generator:
     return np.random.default_rng([zlib.crc32(category.encode()), int(instance_id)])
 
 
-def object_stream(category: str, instance_id: int, wide: bool) -> tuple[str, np.random.Generator]:
+FAMILIES = ("base", "wide", "wider")
+"""The generator's range families: the base ranges, the wide ones (``WIDE_DOORS``...) and the
+wide ones plus fronts the wide family lacks (``WIDER_DRAWERS``...: bars without posts, square
+bars, bare drawer panels). Each has a stream of its own, so that adding one changes no other."""
+
+
+def object_stream(category: str, instance_id: int, family: str) -> tuple[str, np.random.Generator]:
     """The name and generator of one object: the base stream ``<category>-<id>``, or for
-    the wide ranges a stream of its own, ``<category>-wide-<id>``."""
-    stream = f"{category}-wide" if wide else category
+    another family a stream of its own, ``<category>-<family>-<id>``."""
+    if family not in FAMILIES:
+        raise ValueError(f"unknown object family {family!r}; known: {FAMILIES}")
+    stream = category if family == "base" else f"{category}-{family}"
     return f"{stream}-{instance_id}", instance_rng(stream, instance_id)
 
 

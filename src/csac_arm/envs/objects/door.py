@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
-from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle
+from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, WIDER_HANDLES, HandleRanges, add_handle, draw_bar_style
 
 WALL = 0.018  # carcass wall and door thickness (m)
 
@@ -36,12 +36,15 @@ BASE_DOORS = DoorRanges()
 WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.44), plinth=(0.0, 0.14),
                         h_frac=(0.25, 0.75), edge=(0.035, 0.12), damping=(0.02, 1.5), friction=(0.0, 0.6),
                         target=(0.35, 1.05), min_handle_z=0.15, horizontal=0.25, handles=WIDE_HANDLES)
+WIDER_DOORS = replace(WIDE_DOORS, handles=WIDER_HANDLES)
+"""The 'sample-wider' split's: the wide ones with ``WIDER_HANDLES`` (bars without posts, square bars)."""
+RANGES = {"base": BASE_DOORS, "wide": WIDE_DOORS, "wider": WIDER_DOORS}
 
 
-def make_door(instance_id: int, wide: bool = False) -> ArticulatedObject:
-    """Cabinet ``instance_id``; ``wide``: drawn from ``WIDE_DOORS`` (its own stream and name)."""
-    ranges = WIDE_DOORS if wide else BASE_DOORS
-    name, rng = object_stream("door", instance_id, wide)
+def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:
+    """Cabinet ``instance_id`` drawn from ``RANGES[family]`` (each family its own stream and name)."""
+    name, rng = object_stream("door", instance_id, family)
+    ranges = RANGES[family]
     width, height, depth = draw(rng, ranges.width), draw(rng, ranges.height), draw(rng, ranges.depth)
     plinth = draw(rng, ranges.plinth)
     hinge = str(rng.choice(["left", "right"]))  # as seen from the robot (left is +y)
@@ -51,6 +54,7 @@ def make_door(instance_id: int, wide: bool = False) -> ArticulatedObject:
     target = draw(rng, ranges.target)  # rad
     body_rgba, door_rgba, handle_rgba = random_color(rng), random_color(rng), random_color(rng, 0.05, 0.5)
     vertical = True if ranges.horizontal == 0 else bool(rng.uniform() >= ranges.horizontal)
+    style = draw_bar_style(rng, kind, ranges.handles)
     if not vertical:
         edge = max(edge, 0.15)  # a horizontal bar (half length <= 12 cm) stays on the door
 
@@ -75,7 +79,7 @@ def make_door(instance_id: int, wide: bool = False) -> ArticulatedObject:
            mass=2.0)
     handle = add_handle(b, door, kind, face_x=-WALL / 2, y=-s * (width - edge),
                         z=max(z0 + h_frac * height, ranges.min_handle_z), vertical=vertical, rng=rng, rgba=handle_rgba,
-                        ranges=ranges.handles, z_bounds=(z0, z1))
+                        ranges=ranges.handles, z_bounds=(z0, z1), style=style)
     params = dict(width=width, height=height, depth=depth, plinth=plinth, hinge=hinge,
                   damping=damping, friction=friction, **handle)
     return ArticulatedObject(name=name, category="door", spec=b.spec, joint="hinge",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -28,6 +28,12 @@ class HandleRanges:
     bar_radius: tuple[float, float] = (0.009, 0.013)
     u_radius: tuple[float, float] = (0.011, 0.015)
     knob_radius: tuple[float, float] = (0.018, 0.026)
+    square: float = 0.0
+    """Probability that a bar's section is square (a box of side 2 x radius), as Playground's
+    cabinet's; 0 draws nothing, so the base and wide handles are what they were."""
+    floating: float = 0.0
+    """Probability that a bar has no posts: it stands off its face on nothing (held by its
+    body, not by geometry), as Playground's cabinet's; 0 draws nothing."""
 
 
 BASE_HANDLES = HandleRanges()
@@ -35,6 +41,19 @@ WIDE_HANDLES = HandleRanges(standoff=(0.012, 0.075), half=(0.04, 0.12), bar_radi
                             u_radius=(0.008, 0.016), knob_radius=(0.015, 0.03))
 """The 'sample-wide' split's handles: a bar as close to its face as Playground's cabinet
 (1 cm) or further than the base's 6 cm, shorter and longer, thinner and thicker."""
+WIDER_HANDLES = replace(WIDE_HANDLES, square=0.5, floating=0.5)
+"""The 'sample-wider' split's: the wide ones, half of the bars square, half without posts."""
+
+
+def draw_bar_style(rng: np.random.Generator, kind: str, ranges: HandleRanges) -> dict | None:
+    """The bar's section and posts of an object's handles (``add_handle``'s ``style``), drawn once
+    per object so that all its handles look alike; None, drawing nothing, where the ranges hold
+    neither (the base and wide families)."""
+    if ranges.square == 0 and ranges.floating == 0:
+        return None
+    square = kind == "bar" and ranges.square > 0 and bool(rng.uniform() < ranges.square)
+    posts = not (kind == "bar" and ranges.floating > 0 and bool(rng.uniform() < ranges.floating))
+    return dict(square=square, posts=posts)
 
 
 def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
@@ -47,10 +66,13 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
 
 def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y: float,
                z: float, vertical: bool, rng: np.random.Generator, rgba, site: bool = True,
-               ranges: HandleRanges = BASE_HANDLES, z_bounds: tuple[float, float] | None = None) -> dict:
+               ranges: HandleRanges = BASE_HANDLES, z_bounds: tuple[float, float] | None = None,
+               style: dict | None = None) -> dict:
     """Add a handle on the face x = ``face_x`` (front towards -x) centred at (y, z),
     and the ``grasp`` site on ``body``; ``z_bounds``: the face's bottom and top, which a
-    vertical bar or U handle stays 1 cm inside. Returns the handle's parameters."""
+    vertical bar or U handle stays 1 cm inside; ``style``: ``draw_bar_style``'s (None: a
+    round bar on posts). Returns the handle's parameters."""
+    square, posts = (False, True) if style is None else (style["square"], style["posts"])
     axis = np.array([0.0, 0.0, 1.0]) if vertical else np.array([0.0, 1.0, 0.0])
     standoff = draw(rng, ranges.standoff)
     if kind == "knob":
@@ -73,13 +95,18 @@ def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y
     else:
         ends = [centre - 0.85 * half * axis, centre + 0.85 * half * axis]
         post_kind, post_r = ("cylinder", min(0.007, radius)) if kind == "bar" else ("capsule", radius)
-        for end in ends:
+        for end in ends if posts else ():
             b.geom(body, "handle", post_kind, [post_r], rgba=rgba,
                    fromto=[face_x, *end[1:], *end])
-        shape = "cylinder" if kind == "bar" else "capsule"
-        b.geom(body, "handle", shape, [radius], rgba=rgba,
-               fromto=[*(centre - half * axis), *(centre + half * axis)])
+        if square:  # a box along the bar's axis, 2 x radius on each side of its section
+            b.geom(body, "handle", "box", [radius, radius, radius] + half * axis - radius * axis, centre, rgba)
+        else:
+            shape = "cylinder" if kind == "bar" else "capsule"
+            b.geom(body, "handle", shape, [radius], rgba=rgba,
+                   fromto=[*(centre - half * axis), *(centre + half * axis)])
         params = dict(radius=radius, length=2 * half)
+        if style is not None:  # recorded where drawn: the other families' params stay as they were
+            params.update(square=square, posts=posts)
     finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
     # A handle closer to its face than the pads are long is pinched near the pads' tips:
     # the grasp site (the tool's target) stands off the face by PAD_CLEARANCE.

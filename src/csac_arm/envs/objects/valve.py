@@ -31,12 +31,14 @@ BASE_VALVES = ValveRanges()
 WIDE_VALVES = ValveRanges(hub_h=(0.20, 0.46), wheel_radius=(0.06, 0.16), lever_radius=(0.08, 0.18),
                           tube=(0.006, 0.015), damping=(0.02, 0.8), friction=(0.05, 1.2),
                           turn=(np.pi / 3, 3 * np.pi / 4))
+RANGES = {"base": BASE_VALVES, "wide": WIDE_VALVES, "wider": WIDE_VALVES}
+"""The 'sample-wider' valves are the wide ones (a valve has no handle on a front), in a stream of their own."""
 
 
-def make_valve(instance_id: int, wide: bool = False) -> ArticulatedObject:
-    """Valve ``instance_id``; ``wide``: drawn from ``WIDE_VALVES`` (its own stream and name)."""
-    ranges = WIDE_VALVES if wide else BASE_VALVES
-    name, rng = object_stream("valve", instance_id, wide)
+def make_valve(instance_id: int, family: str = "base") -> ArticulatedObject:
+    """Valve ``instance_id`` drawn from ``RANGES[family]`` (each family its own stream and name)."""
+    name, rng = object_stream("valve", instance_id, family)
+    ranges = RANGES[family]
     kind = str(rng.choice(VALVE_TYPES))
     hub_h = draw(rng, ranges.hub_h)
     radius = draw(rng, ranges.wheel_radius if kind == "wheel" else ranges.lever_radius)
