@@ -99,3 +99,13 @@ def test_distill_collects_teacher_episodes_in_iteration_zero(tmp_path, monkeypat
                         teacher_episodes=3, beta=0.0, val_episodes=1, min_updates=5, epochs=1)
     rows = run_distill(cfg, tmp_path, progress=False)["history"]
     assert len(calls) == 3 + 1 and len(rows) == 2
+
+
+def test_distill_train_split_defaults_to_the_teachers_and_is_checked():
+    teacher_cfg, _ = load_agent(str(POLICIES_DIR / "open-drawer.pt"))
+    cfg = DistillConfig(teacher="x.pt", predict="state")
+    assert cfg.student_config(teacher_cfg).train_split == teacher_cfg.train_split
+    sc = replace(cfg, train_split="sample-wider").student_config(teacher_cfg)
+    assert (sc.train_split, sc.val_split) == ("sample-wider", "sample-wider")
+    with pytest.raises(ValueError, match="train_split must be one of"):
+        DistillConfig(teacher="x.pt", train_split="test")
