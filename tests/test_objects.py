@@ -136,3 +136,17 @@ def test_wide_objects_reach_past_the_base_ranges_and_keep_their_own_names():
     assert face_x - site_x == pytest.approx(PAD_CLEARANCE)
     for o in doors + drawers:
         assert o.spec.compile() is not None
+
+
+def test_wide_close_handles_are_close_half_the_time():
+    rng = np.random.default_rng(0)
+    ids = [draw_instance("sample-wide-close", rng) for _ in range(100)]
+    close = [make_object("drawer", i, family="wide-close") for i in ids]
+    wide = [make_object("drawer", i, family="wide") for i in ids]
+    assert close[0].name == f"drawer-wide-close-{ids[0]}"
+
+    def share(objs):
+        return np.mean([o.params["standoff"] <= 0.025 for o in objs if o.params["handle_type"] != "knob"])
+
+    assert share(close) > 0.4 and share(wide) < 0.3
+    assert all(0.012 <= o.params["standoff"] <= 0.075 for o in close)

@@ -32,7 +32,7 @@ POINT_OBS = ("points-gt", "points")
 VALIDATION_SEED = 50_000
 """First episode seed of validation episodes: objects freshly sampled ('sample' split, never
 a held-out test id). Models are selected on these, never on the test episodes reported."""
-TRAIN_SPLITS = ("train", "sample", "sample-wide", "sample-wider")
+TRAIN_SPLITS = ("train", "sample", "sample-wide", "sample-wider", "sample-wide-close")
 """Object splits a run may train on (never the held-out 'test')."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
@@ -273,8 +273,9 @@ class TrainConfig:
     train_split: str = "train"
     """Object split of the training env: 'train' (the 4 fixed training instances per task),
     'sample' (a fresh procedural instance every episode, never a held-out id),
-    'sample-wide' (the same from the generator's wide ranges) or 'sample-wider' (the wide
-    ranges plus bars without posts, square bars and bare drawer fronts; README "Objects")."""
+    'sample-wide' (the same from the generator's wide ranges), 'sample-wider' (the wide
+    ranges plus bars without posts, square bars and bare drawer fronts) or 'sample-wide-close'
+    (the wide ranges with half the handles 1.2-2.5 cm off their face; README "Objects")."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
     keep_best: bool = False

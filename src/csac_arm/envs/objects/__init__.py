@@ -7,6 +7,11 @@ An object is a pure function of (category, instance id). Splits:
   sample-wide: a fresh id, built from the wide ranges (``WIDE_DOORS``...: handle standoff,
       proportions, damping, targets beyond the base ones) in a stream of its own, so that
       the base instances, the test ids among them, are what they were
+  sample-wider: a fresh id from the wide ranges plus fronts that the wide split lacks
+      (``WIDER_DRAWERS``...: bars without posts, square bars, a drawer's bare front panel
+      without carcass, as MuJoCo Playground's cabinet), again in a stream of its own
+  sample-wide-close: a fresh id from the wide ranges with half the handles 1.2-2.5 cm off
+      their face (``CLOSE_DRAWERS``...), in a stream of its own
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ from .valve import make_valve
 TRAIN_IDS = (0, 1, 2, 3)
 TEST_IDS = tuple(range(1000, 1020))
 SAMPLE_MIN_ID = 1_000_000
-SPLIT_FAMILY = {"train": "base", "test": "base", "sample": "base", "sample-wide": "wide", "sample-wider": "wider"}
+SPLIT_FAMILY = {"train": "base", "test": "base", "sample": "base", "sample-wide": "wide", "sample-wider": "wider",
+                "sample-wide-close": "wide-close"}
 """Each split's range family (``FAMILIES``)."""
 SPLITS = tuple(SPLIT_FAMILY)
 

@@ -79,10 +79,11 @@ def instance_rng(category: str, instance_id: int) -> np.random.Generator:
     return np.random.default_rng([zlib.crc32(category.encode()), int(instance_id)])
 
 
-FAMILIES = ("base", "wide", "wider")
-"""The generator's range families: the base ranges, the wide ones (``WIDE_DOORS``...) and the
+FAMILIES = ("base", "wide", "wider", "wide-close")
+"""The generator's range families: the base ranges, the wide ones (``WIDE_DOORS``...), the
 wide ones plus fronts the wide family lacks (``WIDER_DRAWERS``...: bars without posts, square
-bars, bare drawer panels). Each has a stream of its own, so that adding one changes no other."""
+bars, bare drawer panels) and the wide ones with half the handles close to their face
+(``CLOSE_DRAWERS``...). Each has a stream of its own, so that adding one changes no other."""
 
 
 def object_stream(category: str, instance_id: int, family: str) -> tuple[str, np.random.Generator]:

@@ -5,7 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
-from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, WIDER_HANDLES, HandleRanges, add_handle, draw_bar_style
+from .handles import (
+    BASE_HANDLES,
+    CLOSE_HANDLES,
+    HANDLE_TYPES,
+    WIDE_HANDLES,
+    WIDER_HANDLES,
+    HandleRanges,
+    add_handle,
+    draw_bar_style,
+)
 
 WALL = 0.018  # carcass wall and door thickness (m)
 
@@ -38,7 +47,9 @@ WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.
                         target=(0.35, 1.05), min_handle_z=0.15, horizontal=0.25, handles=WIDE_HANDLES)
 WIDER_DOORS = replace(WIDE_DOORS, handles=WIDER_HANDLES)
 """The 'sample-wider' split's: the wide ones with ``WIDER_HANDLES`` (bars without posts, square bars)."""
-RANGES = {"base": BASE_DOORS, "wide": WIDE_DOORS, "wider": WIDER_DOORS}
+CLOSE_DOORS = replace(WIDE_DOORS, handles=CLOSE_HANDLES)
+"""The 'sample-wide-close' split's: the wide ones with ``CLOSE_HANDLES``."""
+RANGES = {"base": BASE_DOORS, "wide": WIDE_DOORS, "wider": WIDER_DOORS, "wide-close": CLOSE_DOORS}
 
 
 def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:

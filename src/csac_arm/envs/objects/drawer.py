@@ -5,7 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, draw, object_stream, random_color
-from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, WIDER_HANDLES, HandleRanges, add_handle, draw_bar_style
+from .handles import (
+    BASE_HANDLES,
+    CLOSE_HANDLES,
+    HANDLE_TYPES,
+    WIDE_HANDLES,
+    WIDER_HANDLES,
+    HandleRanges,
+    add_handle,
+    draw_bar_style,
+)
 
 WALL = 0.015  # carcass wall thickness (m)
 GAP = 0.004  # clearance between a drawer and its opening (m)
@@ -39,7 +48,9 @@ WIDE_DRAWERS = DrawerRanges(width=(0.30, 0.70), depth=(0.28, 0.46), slot=(0.11, 
                             target=(0.10, 0.22), handle_offset=(-0.8, 0.8), handles=WIDE_HANDLES)
 WIDER_DRAWERS = replace(WIDE_DRAWERS, handles=WIDER_HANDLES, bare=0.4)
 """The 'sample-wider' split's: the wide ones, 40 % of them bare fronts, with ``WIDER_HANDLES``."""
-RANGES = {"base": BASE_DRAWERS, "wide": WIDE_DRAWERS, "wider": WIDER_DRAWERS}
+CLOSE_DRAWERS = replace(WIDE_DRAWERS, handles=CLOSE_HANDLES)
+"""The 'sample-wide-close' split's: the wide ones with ``CLOSE_HANDLES``."""
+RANGES = {"base": BASE_DRAWERS, "wide": WIDE_DRAWERS, "wider": WIDER_DRAWERS, "wide-close": CLOSE_DRAWERS}
 
 
 def make_drawer(instance_id: int, family: str = "base") -> ArticulatedObject:

@@ -34,6 +34,11 @@ class HandleRanges:
     floating: float = 0.0
     """Probability that a bar has no posts: it stands off its face on nothing (held by its
     body, not by geometry), as Playground's cabinet's; 0 draws nothing."""
+    close: float = 0.0
+    """Probability that a handle's standoff is drawn from ``close_standoff`` instead (the
+    learned drawer opens half the bars that close, the oracle nine in ten); 0 draws nothing."""
+    close_standoff: tuple[float, float] = (0.012, 0.025)
+    """The close handles' standoff (m)."""
 
 
 BASE_HANDLES = HandleRanges()
@@ -43,6 +48,9 @@ WIDE_HANDLES = HandleRanges(standoff=(0.012, 0.075), half=(0.04, 0.12), bar_radi
 (1 cm) or further than the base's 6 cm, shorter and longer, thinner and thicker."""
 WIDER_HANDLES = replace(WIDE_HANDLES, square=0.5, floating=0.5)
 """The 'sample-wider' split's: the wide ones, half of the bars square, half without posts."""
+CLOSE_HANDLES = replace(WIDE_HANDLES, close=0.5)
+"""The 'sample-wide-close' split's: the wide ones, half of them drawn 1.2-2.5 cm off their face
+(the wide draws put a fifth there; a knob still keeps ``KNOB_MIN_STANDOFF``)."""
 
 
 def draw_bar_style(rng: np.random.Generator, kind: str, ranges: HandleRanges) -> dict | None:
@@ -75,6 +83,8 @@ def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y
     square, posts = (False, True) if style is None else (style["square"], style["posts"])
     axis = np.array([0.0, 0.0, 1.0]) if vertical else np.array([0.0, 1.0, 0.0])
     standoff = draw(rng, ranges.standoff)
+    if ranges.close > 0 and rng.uniform() < ranges.close:
+        standoff = draw(rng, ranges.close_standoff)
     if kind == "knob":
         standoff = max(standoff, KNOB_MIN_STANDOFF)
         radius = draw(rng, ranges.knob_radius)
