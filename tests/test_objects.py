@@ -103,8 +103,9 @@ def test_wider_drawers_have_the_fronts_the_wide_ones_lack():
     assert {o.params["square"] for o in bars} == {True, False} and {o.params["posts"] for o in bars} == {True, False}
     bare = [o for o in drawers if o.params["bare"]]
     assert 0 < len(bare) < len(drawers)
-    for o in bare:  # the target's front panel and its handle, nothing else
+    for o in bare:  # the target's front panel and its handle, nothing else; the command says 1 of 1
         assert "cabinet" not in o.parts.values() and o.spec.compile().njnt == 1
+        assert (o.params["n_drawers"], o.params["target_index"]) == (1, 0)
     for o in bars:
         m = o.spec.compile()
         handle = [g for g in range(m.ngeom) if o.parts.get(m.geom(g).name) == "handle"]

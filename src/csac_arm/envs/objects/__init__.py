@@ -66,5 +66,4 @@ def draw_instance(split: str, rng: np.random.Generator) -> int:
 
 
 __all__ = ["ArticulatedObject", "CATEGORIES", "FAMILIES", "PART_CLASSES", "PART_ID", "SPLITS", "SPLIT_FAMILY",
-           "TEST_IDS", "TRAIN_IDS",
-           "draw_instance", "instance_rng", "load_custom_object", "make_object", "split_ids"]
+           "TEST_IDS", "TRAIN_IDS", "draw_instance", "instance_rng", "load_custom_object", "make_object", "split_ids"]

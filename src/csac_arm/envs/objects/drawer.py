@@ -99,8 +99,10 @@ def make_drawer(instance_id: int, family: str = "base") -> ArticulatedObject:
         h = add_handle(b, body, kind, face_x=-0.02, y=offset * room, z=0.0, vertical=False, rng=rng,
                        rgba=handle_rgba, site=k == target_index, ranges=ranges.handles, style=style)
         handle = h if k == target_index else handle
-    params = dict(n_drawers=n, target_index=target_index, width=width, depth=depth, slot=slot,
-                  plinth=plinth, damping=damping, friction=friction, **handle)
+    # a bare front is one drawer: the operator's command (perception.wrapper.target_command)
+    # says 1 of 1, as for Playground's cabinet; its panel keeps the drawn slot's height
+    params = dict(n_drawers=1 if bare else n, target_index=0 if bare else target_index, width=width, depth=depth,
+                  slot=slot, plinth=plinth, damping=damping, friction=friction, **handle)
     if ranges.bare > 0:  # recorded where drawn: the other families' params stay as they were
         params["bare"] = bare
     return ArticulatedObject(name=name, category="drawer", spec=b.spec, joint="slide",
