@@ -91,3 +91,11 @@ def test_validation_follows_the_training_distribution():
         TrainConfig(train_split="sample-wide", eval_split="sample", keep_best=True, eval_every=10)
     with pytest.raises(ValueError, match="train_split"):
         TrainConfig(train_split="test")
+
+
+def test_train_splits_are_the_object_splits_but_the_test_ids():
+    # config.py stays free of the env's imports, so it lists them again: the lists must agree
+    from csac_arm.envs.objects import SPLITS
+    from csac_arm.rl.config import TRAIN_SPLITS
+
+    assert set(TRAIN_SPLITS) == set(SPLITS) - {"test"}
