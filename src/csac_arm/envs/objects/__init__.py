@@ -8,10 +8,10 @@ An object is a pure function of (category, instance id). Splits:
       proportions, damping, targets beyond the base ones) in a stream of its own, so that
       the base instances, the test ids among them, are what they were
   sample-wider: a fresh id from the wide ranges plus fronts that the wide split lacks
-      (``WIDER_DRAWERS``...: bars without posts, square bars, a drawer's bare front panel
-      without carcass, as MuJoCo Playground's cabinet), again in a stream of its own
+      (``handles.range_families``: bars without posts, square bars, a drawer's bare front
+      panel without carcass, as MuJoCo Playground's cabinet), again in a stream of its own
   sample-wide-close: a fresh id from the wide ranges with half the handles 1.2-2.5 cm off
-      their face (``CLOSE_DRAWERS``...), in a stream of its own
+      their face (``handles.CLOSE_HANDLES``), in a stream of its own
 """
 
 from __future__ import annotations

@@ -81,9 +81,9 @@ def instance_rng(category: str, instance_id: int) -> np.random.Generator:
 
 FAMILIES = ("base", "wide", "wider", "wide-close")
 """The generator's range families: the base ranges, the wide ones (``WIDE_DOORS``...), the
-wide ones plus fronts the wide family lacks (``WIDER_DRAWERS``...: bars without posts, square
-bars, bare drawer panels) and the wide ones with half the handles close to their face
-(``CLOSE_DRAWERS``...). Each has a stream of its own, so that adding one changes no other."""
+wide ones plus fronts the wide family lacks (bars without posts, square bars, bare drawer
+panels) and the wide ones with half the handles close to their face (``handles.range_families``).
+Each has a stream of its own, so that adding one changes no other."""
 
 
 def object_stream(category: str, instance_id: int, family: str) -> tuple[str, np.random.Generator]:
@@ -134,6 +134,12 @@ def draw(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
     if lo > hi:
         raise ValueError(f"range {bounds} has lo > hi")
     return float(lo) if lo == hi else float(rng.uniform(lo, hi))
+
+
+def chance(rng: np.random.Generator, p: float) -> bool:
+    """True with probability ``p``; ``p`` 0 draws nothing (as ``draw`` for a fixed value), so
+    that an option added to a generator at 0 leaves its instances unchanged."""
+    return p > 0 and bool(rng.uniform() < p)
 
 
 def random_color(rng: np.random.Generator, lo: float = 0.25, hi: float = 0.9) -> tuple:

@@ -2,19 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
-from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
-from .handles import (
-    BASE_HANDLES,
-    CLOSE_HANDLES,
-    HANDLE_TYPES,
-    WIDE_HANDLES,
-    WIDER_HANDLES,
-    HandleRanges,
-    add_handle,
-    draw_bar_style,
-)
+from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, chance, draw, object_stream, random_color
+from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle, draw_bar_style, range_families
 
 WALL = 0.018  # carcass wall and door thickness (m)
 
@@ -45,11 +36,8 @@ BASE_DOORS = DoorRanges()
 WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.44), plinth=(0.0, 0.14),
                         h_frac=(0.25, 0.75), edge=(0.035, 0.12), damping=(0.02, 1.5), friction=(0.0, 0.6),
                         target=(0.35, 1.05), min_handle_z=0.15, horizontal=0.25, handles=WIDE_HANDLES)
-WIDER_DOORS = replace(WIDE_DOORS, handles=WIDER_HANDLES)
-"""The 'sample-wider' split's: the wide ones with ``WIDER_HANDLES`` (bars without posts, square bars)."""
-CLOSE_DOORS = replace(WIDE_DOORS, handles=CLOSE_HANDLES)
-"""The 'sample-wide-close' split's: the wide ones with ``CLOSE_HANDLES``."""
-RANGES = {"base": BASE_DOORS, "wide": WIDE_DOORS, "wider": WIDER_DOORS, "wide-close": CLOSE_DOORS}
+RANGES = range_families(BASE_DOORS, WIDE_DOORS)
+"""The doors of each family."""
 
 
 def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:
@@ -64,7 +52,7 @@ def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:
     damping, friction = draw(rng, ranges.damping), draw(rng, ranges.friction)
     target = draw(rng, ranges.target)  # rad
     body_rgba, door_rgba, handle_rgba = random_color(rng), random_color(rng), random_color(rng, 0.05, 0.5)
-    vertical = True if ranges.horizontal == 0 else bool(rng.uniform() >= ranges.horizontal)
+    vertical = not chance(rng, ranges.horizontal)
     style = draw_bar_style(rng, kind, ranges.handles)
     if not vertical:
         edge = max(edge, 0.15)  # a horizontal bar (half length <= 12 cm) stays on the door

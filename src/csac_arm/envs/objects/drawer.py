@@ -2,19 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
-from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, draw, object_stream, random_color
-from .handles import (
-    BASE_HANDLES,
-    CLOSE_HANDLES,
-    HANDLE_TYPES,
-    WIDE_HANDLES,
-    WIDER_HANDLES,
-    HandleRanges,
-    add_handle,
-    draw_bar_style,
-)
+from .base import LIMITED, SLIDE, ArticulatedObject, PartBuilder, chance, draw, object_stream, random_color
+from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle, draw_bar_style, range_families
 
 WALL = 0.015  # carcass wall thickness (m)
 GAP = 0.004  # clearance between a drawer and its opening (m)
@@ -46,11 +37,8 @@ BASE_DRAWERS = DrawerRanges()
 WIDE_DRAWERS = DrawerRanges(width=(0.30, 0.70), depth=(0.28, 0.46), slot=(0.11, 0.26), plinth=(0.0, 0.16),
                             plinth_three=(0.0, 0.06), damping=(0.05, 10.0), friction=(0.0, 3.0),
                             target=(0.10, 0.22), handle_offset=(-0.8, 0.8), handles=WIDE_HANDLES)
-WIDER_DRAWERS = replace(WIDE_DRAWERS, handles=WIDER_HANDLES, bare=0.4)
-"""The 'sample-wider' split's: the wide ones, 40 % of them bare fronts, with ``WIDER_HANDLES``."""
-CLOSE_DRAWERS = replace(WIDE_DRAWERS, handles=CLOSE_HANDLES)
-"""The 'sample-wide-close' split's: the wide ones with ``CLOSE_HANDLES``."""
-RANGES = {"base": BASE_DRAWERS, "wide": WIDE_DRAWERS, "wider": WIDER_DRAWERS, "wide-close": CLOSE_DRAWERS}
+RANGES = range_families(BASE_DRAWERS, WIDE_DRAWERS, bare=0.4)
+"""The drawers of each family; the 'sample-wider' split's are 40 % bare fronts."""
 
 
 def make_drawer(instance_id: int, family: str = "base") -> ArticulatedObject:
@@ -67,7 +55,7 @@ def make_drawer(instance_id: int, family: str = "base") -> ArticulatedObject:
     target = draw(rng, ranges.target)  # m
     body_rgba, front_rgba, handle_rgba = random_color(rng), random_color(rng), random_color(rng, 0.05, 0.5)
     offset = draw(rng, ranges.handle_offset)
-    bare = ranges.bare > 0 and bool(rng.uniform() < ranges.bare)
+    bare = chance(rng, ranges.bare)
     style = draw_bar_style(rng, kind, ranges.handles)
 
     b = PartBuilder(name)

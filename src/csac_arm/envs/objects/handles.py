@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from ..robot import PAD_HALF
-from .base import PartBuilder, draw
+from .base import PartBuilder, chance, draw
 
 HANDLE_TYPES = ("bar", "knob", "u")
 STANDOFF = 0.06  # distance (m) of the grasped section in front of the face: clears the pads
@@ -59,9 +59,17 @@ def draw_bar_style(rng: np.random.Generator, kind: str, ranges: HandleRanges) ->
     neither (the base and wide families)."""
     if ranges.square == 0 and ranges.floating == 0:
         return None
-    square = kind == "bar" and ranges.square > 0 and bool(rng.uniform() < ranges.square)
-    posts = not (kind == "bar" and ranges.floating > 0 and bool(rng.uniform() < ranges.floating))
+    square = kind == "bar" and chance(rng, ranges.square)
+    posts = not (kind == "bar" and chance(rng, ranges.floating))
     return dict(square=square, posts=posts)
+
+
+def range_families(base, wide, **wider) -> dict:
+    """The ``FAMILIES`` of an object kind's ranges (doors, drawers) from its base and wide
+    ones: 'wider' the wide ones with ``WIDER_HANDLES`` and the fields ``wider`` sets (a
+    drawer's bare fronts), 'wide-close' the wide ones with ``CLOSE_HANDLES``."""
+    return {"base": base, "wide": wide, "wider": replace(wide, handles=WIDER_HANDLES, **wider),
+            "wide-close": replace(wide, handles=CLOSE_HANDLES)}
 
 
 def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
@@ -83,7 +91,7 @@ def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y
     square, posts = (False, True) if style is None else (style["square"], style["posts"])
     axis = np.array([0.0, 0.0, 1.0]) if vertical else np.array([0.0, 1.0, 0.0])
     standoff = draw(rng, ranges.standoff)
-    if ranges.close > 0 and rng.uniform() < ranges.close:
+    if chance(rng, ranges.close):
         standoff = draw(rng, ranges.close_standoff)
     if kind == "knob":
         standoff = max(standoff, KNOB_MIN_STANDOFF)
