@@ -72,6 +72,39 @@ def test_estimator_offsets_its_positions_by_the_target_parts_centroid():
         TaskStateEstimator(4, 3 + c, target_class=c)
 
 
+def test_voted_target_is_the_target_parts_points_plus_their_offsets():
+    c = len(PART_CLASSES)
+    handle = PART_ID["handle"]
+    est = TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=handle, votes=True)
+    pts = torch.zeros(3, 6, 3 + c)
+    pts[:, :3, :3] = torch.tensor([[0.1, 0.2, 0.3], [0.3, 0.2, 0.1], [0.2, 0.5, 0.2]])
+    pts[:, :3, 3 + handle] = 1.0
+    pts[:, 3:, :3] = 5.0  # another part's points and masked handle points cast no vote
+    pts[:, 3:5, 3 + PART_ID["door"]] = 1.0
+    pts[:, 5, 3 + handle] = 1.0
+    mask = torch.ones(3, 6, dtype=torch.bool)
+    mask[:, 5] = False
+    mask[1, :3] = False  # no handle in view: the regression's target
+    flat = torch.zeros(3, 4)
+    with torch.no_grad():
+        est.out.weight.zero_(), est.out.bias.zero_()
+        est.y_mean.fill_(0.5)
+        last = est.vote[-1]
+        last.weight.zero_(), last.bias.zero_()
+        last.bias[1] = 0.2  # every vote: its point + 0.2 VOTE_SCALE along y, equal weights
+        got = est.predict(flat, pts, mask)
+    from csac_arm.perception.task_estimator import VOTE_SCALE
+
+    want = pts[0, :3, :3].mean(0) + torch.tensor([0.0, 0.2 * VOTE_SCALE, 0.0])
+    np.testing.assert_allclose(got[0, 0:3], want, atol=1e-6)
+    np.testing.assert_allclose(got[1, 0:3], [0.5, 0.5, 0.5], atol=1e-6)  # y_mean + zero centroid
+    np.testing.assert_allclose(got[:, 3:12], 0.5, atol=1e-6)  # the other rows stay the regression's
+    y = torch.zeros(3, ESTIMATE_DIM)
+    loss = (est(flat, pts, mask) - est.normalised_target(y, pts, mask)).pow(2).mean()
+    loss.backward()
+    assert est.vote[-1].weight.grad.abs().sum() > 0  # the votes are trained by the estimate's loss
+
+
 def test_near_floor_weighs_frames_by_closeness_to_the_target():
     from csac_arm.perception.task_estimator import estimate_loss
 

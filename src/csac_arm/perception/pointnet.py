@@ -34,7 +34,11 @@ class PointNet(nn.Module):
     def forward(self, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
         if points.ndim != 3 or points.shape[-1] != self.in_dim:
             raise ValueError(f"points must be (B, N, {self.in_dim}), got {tuple(points.shape)}")
-        h = self.shared(points)
+        return self.pool(self.shared(points), points, mask)
+
+    def pool(self, h: torch.Tensor, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """The shared MLP's per-point features (B, N, W) of ``points`` -> the feature (B,
+        feature_dim). Apart from ``forward`` so that a head can also read the per-point features."""
         if mask is not None:
             h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
             h = torch.nan_to_num(h.amax(dim=1), neginf=0.0)

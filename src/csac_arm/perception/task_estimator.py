@@ -13,6 +13,11 @@ proprioceptive entry). Positions are predicted as an offset from the centroid of
 target part's sampled points (zero where none is in view): a max pool keeps which
 features occur, not precisely where, and a grasp needs the handle to about a centimetre
 (``results/distill/README.md``: the drawer teacher loses 10 points at a 1 cm bias).
+With ``votes`` the target point is instead the weighted mean of votes cast by the target
+part's points, each its own position plus an offset predicted from its local feature and the
+global one (Hough voting, as VoteNet: Qi et al. 2019): a regression from the pooled feature
+carried a bias of 4 cm on a foreign handle (``results/foreign/README.md``, "The target error is
+a bias").
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ grasp frame's rotation, the joint axis, the joint anchor, then the joint positio
 progress and the goal position (18 numbers)."""
 ESTIMATE_DIM = sum(n for _, n in ESTIMATE_FIELDS)
 _OFFSET_FROM_CENTROID = (slice(0, 3), slice(12, 15))  # target and anchor: centroid + learned offset
+VOTE_SCALE = 0.1
+"""Metres per unit of a vote's predicted offset (a point of a bar is up to ~10 cm from its centre)."""
 
 
 def quat_to_mat(quat: np.ndarray) -> np.ndarray:
@@ -126,16 +133,22 @@ class TaskStateEstimator(nn.Module):
     PointNet with part centroids, then an MLP beside the normalised flat observation. The
     outputs are normalised; ``predict`` maps them back to metres and adds the target part's
     centroid to the target and anchor offsets. The normalisation is set from the first data
-    (``set_normalisation``) and saved with the weights."""
+    (``set_normalisation``) and saved with the weights.
 
-    def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256)):
+    ``votes``: the target point is the softmax-weighted mean of the target part's points'
+    votes (position + predicted offset) wherever one is in view, the regression elsewhere."""
+
+    def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256), votes: bool = False):
         super().__init__()
         if not 0 <= target_class < point_dim - 3:
             raise ValueError(f"target_class {target_class} is not one of the {point_dim - 3} part classes")
-        self.flat_dim, self.point_dim, self.target_class = flat_dim, point_dim, target_class
+        self.flat_dim, self.point_dim, self.target_class, self.votes = flat_dim, point_dim, target_class, votes
         self.pointnet = PointNet(point_dim, centroids=True)
         self.body = mlp(self.pointnet.feature_dim + flat_dim, hidden)
         self.out = nn.Linear(hidden[-1], ESTIMATE_DIM)
+        if votes:  # per point: its feature beside the global one -> offset (3) and weight logit (1)
+            width = self.pointnet.shared[-3].out_features
+            self.vote = nn.Sequential(mlp(width + hidden[-1], (128,)), nn.Linear(128, 4))
         for name, dim in (("x_mean", flat_dim), ("x_std", flat_dim), ("y_mean", ESTIMATE_DIM), ("y_std", ESTIMATE_DIM)):
             self.register_buffer(name, torch.zeros(dim) if "mean" in name else torch.ones(dim))
 
@@ -163,7 +176,19 @@ class TaskStateEstimator(nn.Module):
     def forward(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The normalised output (B, 18)."""
         x = (flat - self.x_mean) / self.x_std
-        return self.out(self.body(torch.cat([self.pointnet(points, mask), x], dim=-1)))
+        h = self.pointnet.shared(points)
+        g = self.body(torch.cat([self.pointnet.pool(h, points, mask), x], dim=-1))
+        out = self.out(g)
+        if not self.votes:
+            return out
+        v = self.vote(torch.cat([h, g.unsqueeze(1).expand(-1, h.shape[1], -1)], dim=-1)).float()  # (B, N, 4)
+        member = points[..., 3 + self.target_class].float() * mask.float()
+        logit = torch.where(member > 0, v[..., 3], torch.full_like(v[..., 3], -1e9))  # finite: an ONNX graph
+        w = torch.softmax(logit, dim=1) * member  # zero everywhere when no target point is in view
+        vote = torch.einsum("bn,bnd->bd", w, points[..., :3].float() + VOTE_SCALE * v[..., :3])
+        vote_n = (vote - self.centroid(points, mask) - self.y_mean[0:3]) / self.y_std[0:3]
+        seen = member.sum(1, keepdim=True) > 0
+        return torch.cat([torch.where(seen, vote_n, out[:, 0:3].float()), out[:, 3:].float()], dim=-1)
 
     def normalised_target(self, targets: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """True estimate targets (B, 18) in the output's normalised space (the loss's)."""

@@ -101,6 +101,10 @@ class DistillConfig:
     """predict 'state': the estimator's loss weighs each frame by 1 / max(tool-to-target
     distance, near_floor) in metres (``perception.task_estimator.estimate_loss``); None weighs
     every frame alike."""
+    votes: bool = False
+    """predict 'state': the target point is voted by the target part's points (each its position
+    plus a predicted offset) instead of regressed from the pooled feature
+    (``perception.task_estimator.TaskStateEstimator``'s ``votes``)."""
 
     def episodes_of(self, iteration: int) -> int:
         """Episodes collected in ``iteration``: ``teacher_episodes`` for iteration 0 where set."""
@@ -130,6 +134,8 @@ class DistillConfig:
             raise ValueError(f"predict must be one of {PREDICT}, got {self.predict!r}")
         if self.predict == "state" and self.centroids:
             raise ValueError("centroids is an option of the action student; the state estimator always has them")
+        if self.votes and self.predict != "state":
+            raise ValueError("votes is an option of the state estimator: it needs predict 'state'")
         if self.near_floor is not None and (self.predict != "state" or not self.near_floor > 0):
             raise ValueError(f"near_floor weighs the state estimator's frames: it needs predict 'state' and a floor "
                              f"> 0 m, got predict {self.predict!r}, near_floor {self.near_floor}")

@@ -153,13 +153,13 @@ def save_estimated_policy(path: Path, cfg, est: TaskStateEstimator, teacher_file
     save_checkpoint(Path(path), dict(
         kind=POLICY_KIND, config=asdict(cfg), provenance=provenance,
         estimator=dict(weights=est.state_dict(), flat_dim=est.flat_dim, point_dim=est.point_dim,
-                       target_class=est.target_class),
+                       target_class=est.target_class, votes=est.votes),
         teacher=torch.load(teacher_file, map_location="cpu", weights_only=False)))
 
 
 def estimator_from_state(e: dict) -> TaskStateEstimator:
     """The (evaluation-mode) estimator of a policy file's 'estimator' entry."""
-    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"])
+    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"], votes=e.get("votes", False))
     est.load_state_dict(e["weights"])
     return est.eval()
 
@@ -230,7 +230,7 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     adapt = ObsAdapter(env.observation_space)
     env.reset(seed=cfg.seed)
     target_class = PART_ID[env.unwrapped.scene.obj.target_part]
-    est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class)
+    est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class, votes=cfg.votes)
     opt = torch.optim.Adam(est.parameters(), lr=cfg.lr)
     if resume is not None:
         est.load_state_dict(resume["estimator"])
