@@ -18,7 +18,7 @@ on the last iteration's new frames: the composite's own states on objects the fi
 error on each ``--test`` file (frames of other objects: held-out validation drawers, a foreign
 cabinet), by distance, with ``--json`` to keep the figures:
 
-    .venv/bin/python scripts/estimator_refit.py --frames train.npz --test val.npz cabinet.npz votes 3000
+    .venv/bin/python scripts/estimator_refit.py votes 3000 --frames train.npz --test val.npz cabinet.npz
 """
 
 from __future__ import annotations
