@@ -43,7 +43,7 @@ def load_frames(args) -> tuple[dict, np.ndarray, list[tuple[str, dict, np.ndarra
     keys = ("obs", "points", "mask")
     if args.frames:
         tr = [np.load(name) for name in args.frames]
-        tests = [(name, {k: np.load(name)[k] for k in keys}, np.load(name)["labels"]) for name in args.test]
+        tests = [(name, {k: f[k] for k in keys}, f["labels"]) for name, f in ((n, np.load(n)) for n in args.test)]
         return ({k: np.concatenate([f[k] for f in tr]) for k in keys}, np.concatenate([f["labels"] for f in tr]),
                 tests)
     ck = torch.load(args.checkpoint, map_location="cpu", weights_only=False)

@@ -30,11 +30,17 @@ class PointNet(nn.Module):
         self.head = nn.Sequential(nn.Linear(d, fc), nn.ReLU(), nn.Linear(fc, feature_dim))
         self.centroids = centroids
         self.in_dim, self.feature_dim = in_dim, feature_dim + (3 * (in_dim - 3) if centroids else 0)
+        self.point_dim = d
+        """Width of the shared MLP's per-point features (``point_features``)."""
 
     def forward(self, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        return self.pool(self.point_features(points), points, mask)
+
+    def point_features(self, points: torch.Tensor) -> torch.Tensor:
+        """(B, N, D) points -> the shared MLP's per-point features (B, N, point_dim)."""
         if points.ndim != 3 or points.shape[-1] != self.in_dim:
             raise ValueError(f"points must be (B, N, {self.in_dim}), got {tuple(points.shape)}")
-        return self.pool(self.shared(points), points, mask)
+        return self.shared(points)
 
     def pool(self, h: torch.Tensor, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
         """The shared MLP's per-point features (B, N, W) of ``points`` -> the feature (B,

@@ -147,8 +147,7 @@ class TaskStateEstimator(nn.Module):
         self.body = mlp(self.pointnet.feature_dim + flat_dim, hidden)
         self.out = nn.Linear(hidden[-1], ESTIMATE_DIM)
         if votes:  # per point: its feature beside the global one -> offset (3) and weight logit (1)
-            width = self.pointnet.shared[-3].out_features
-            self.vote = nn.Sequential(mlp(width + hidden[-1], (128,)), nn.Linear(128, 4))
+            self.vote = nn.Sequential(mlp(self.pointnet.point_dim + hidden[-1], (128,)), nn.Linear(128, 4))
         for name, dim in (("x_mean", flat_dim), ("x_std", flat_dim), ("y_mean", ESTIMATE_DIM), ("y_std", ESTIMATE_DIM)):
             self.register_buffer(name, torch.zeros(dim) if "mean" in name else torch.ones(dim))
 
@@ -176,7 +175,7 @@ class TaskStateEstimator(nn.Module):
     def forward(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The normalised output (B, 18)."""
         x = (flat - self.x_mean) / self.x_std
-        h = self.pointnet.shared(points)
+        h = self.pointnet.point_features(points)
         g = self.body(torch.cat([self.pointnet.pool(h, points, mask), x], dim=-1))
         out = self.out(g)
         if not self.votes:
