@@ -1,6 +1,7 @@
 """A user's own object: MJCF + part map + joint, loaded and run through a task env."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -329,3 +330,64 @@ def test_one_body_of_another_suites_scene_loads_alone(tmp_path):
     assert env.scene.model.nmocap == 0 and env.scene.model.nsensor == 0  # the mocap target and its sensor are gone
     results = [run_episode(env, ScriptedOracle(), seed=s) for s in range(3)]
     assert sum(r.success for r in results) >= 2, results
+
+
+LATCHED = MJCF.replace('<body name="grip">', '<body name="grip">\n          <joint name="grip_turn" type="hinge" '
+                       'axis="0 1 0" pos="-0.04 -0.34 0.3" range="-1 1"/>')
+
+
+@pytest.mark.parametrize("turn", [0.0, 0.6])
+def test_fixed_joints_hold_a_latch_where_the_joint_would(tmp_path, turn):
+    """A source's other joint (a latch) held at a position: the joint is gone and its body
+    sits where MuJoCo's own kinematics put it with the joint at that position."""
+    import mujoco
+
+    (tmp_path / "latched.xml").write_text(LATCHED)
+    obj = load_custom_object(write_object(tmp_path, mjcf="latched.xml", fixed_joints={"grip_turn": turn}))
+    env = OpenDoorEnv(objects=[obj])
+    env.reset(seed=0)
+    m, d = env.scene.model, env.data
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object/grip_turn") == -1
+    ref = mujoco.MjModel.from_xml_string(LATCHED)
+    rd = mujoco.MjData(ref)
+    rd.qpos[ref.joint("grip_turn").qposadr[0]] = turn
+    rd.qpos[ref.joint("flap_hinge").qposadr[0]] = d.qpos[m.jnt_qposadr[env.scene.obj_joint]]
+    mujoco.mj_kinematics(ref, rd)
+
+    def in_root(model, data, root, grip):
+        r = data.xmat[root].reshape(3, 3)
+        b = model.body(grip).id
+        return r.T @ (data.xpos[b] - data.xpos[root]), r.T @ data.xmat[b].reshape(3, 3)
+
+    (p, rot), (p_ref, rot_ref) = in_root(m, d, env.scene.root_body, "object/grip"), \
+        in_root(ref, rd, ref.body("base").id, "grip")
+    np.testing.assert_allclose(p, p_ref, atol=1e-9)
+    np.testing.assert_allclose(rot, rot_ref, atol=1e-9)
+
+
+@pytest.mark.parametrize("fixed, message", [
+    ({"nope": 0.1}, "fixed_joints names 'nope', not a joint"),
+    ({"flap_hinge": 0.1}, "the joint to operate"),
+    ({"grip_turn": 2.0}, r"outside the joint's range \[-1.0, 1.0\]"),
+    ({"grip_turn": "open"}, "must be a number"),
+    ([0.1], "fixed_joints must be"),
+])
+def test_fixed_joints_errors_name_the_problem(tmp_path, fixed, message):
+    (tmp_path / "latched.xml").write_text(LATCHED)
+    with pytest.raises(ValueError, match=message):
+        load_custom_object(write_object(tmp_path, mjcf="latched.xml", fixed_joints=fixed))
+
+
+FOREIGN = sorted((Path(__file__).parents[1] / "examples" / "foreign").glob("*.json"))
+
+
+@pytest.mark.parametrize("description", FOREIGN, ids=[p.stem for p in FOREIGN])
+def test_foreign_descriptions_load_with_a_plannable_grasp(description):
+    """examples/foreign's descriptions load from the suites' own files, unedited, and give
+    the oracle a grasp site (skipped where ``fetch.sh`` has not fetched the files)."""
+    mjcf = description.parent / json.loads(description.read_text())["mjcf"]
+    if not mjcf.is_file():
+        pytest.skip(f"{mjcf} not fetched (bash examples/foreign/fetch.sh)")
+    obj = load_custom_object(description)
+    assert obj.grasp_site is not None and obj.target > 0
+    assert "handle" in obj.parts.values() or "switchlink" in obj.parts.values()

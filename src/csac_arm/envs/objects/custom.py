@@ -18,8 +18,10 @@ The object description is a JSON file (or the same fields as keyword arguments):
                                          #   not say (MuJoCo's default is degree)
       "placement": {"pos": [0, 0, 0.3], "euler": [0, 0, 90]}, # optional: m and degrees (xyz),
                                          #   applied to the root on top of its own pose
-      "body": "cabinet"                  # optional: take this body's subtree out of a larger
-    }                                    #   scene file (mjcf_body.py says what is kept)
+      "body": "cabinet",                 # optional: take this body's subtree out of a larger
+                                         #   scene file (mjcf_body.py says what is kept)
+      "fixed_joints": {"latch": 1.2}     # optional: other joints of the source held at a
+    }                                    #   position (rad or m): a latch open, a lock released
 
 Keys of ``parts`` are body names (every geom of the body gets the class) or geom names
 (overriding the body's class). Classes: handle, door, cabinet, fixlink, switchlink, other.
@@ -82,7 +84,7 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
     if missing:
         raise ValueError(f"custom object: missing field(s) {missing}; required: {list(required)}")
     unknown = set(desc) - {*required, "relative_target", "init_range", "grasp_site", "name", "target_part",
-                           "self_collision", "angle", "placement", "body"}
+                           "self_collision", "angle", "placement", "body", "fixed_joints"}
     if unknown:
         raise ValueError(f"custom object: unknown field(s) {sorted(unknown)}")
     mjcf = Path(desc["mjcf"])
@@ -114,6 +116,9 @@ def load_custom_object(path: str | Path | None = None, **fields) -> ArticulatedO
                          f"{[j.name for j in spec.joints]}")
     if joint.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
         raise ValueError(f"custom object: joint {desc['joint']!r} must be a hinge or slide joint")
+
+    if "fixed_joints" in desc:  # before the parts' checks: the overlap check sees the fixed pose
+        _fix_joints(spec, desc["fixed_joints"], desc["joint"], mjcf)
 
     parts: dict[str, str] = {}
     for key, cls in desc["parts"].items():
@@ -235,3 +240,53 @@ def _flip_joint(joint, target: float, init: tuple[float, float]) -> tuple[float,
     joint.range = [-hi, -lo]
     joint.ref, joint.springref = -float(joint.ref), -float(joint.springref)
     return -target, (-init[1], -init[0])
+
+
+def _fix_joints(spec, fixed: dict, task_joint: str, mjcf: Path) -> None:
+    """Hold other joints of the source at a position: each is removed, and its body posed as
+    the joint at that position poses it (a door's latch held open, so that the door is only
+    a hinge). Positions in rad or m, as the target."""
+    if not isinstance(fixed, dict) or not fixed:
+        raise ValueError(f"custom object: fixed_joints must be {{\"joint name\": position (rad or m)}}, got {fixed!r}")
+    try:
+        model = spec.copy().compile()
+    except Exception as err:
+        raise ValueError(f"custom object: {mjcf} does not compile: {err}") from err
+    bodies = set()
+    for name, q in fixed.items():
+        joint = spec.joint(name)
+        if joint is None:
+            raise ValueError(f"custom object: fixed_joints names {name!r}, not a joint of {mjcf}; its joints: "
+                             f"{[j.name for j in spec.joints]}")
+        if name == task_joint:
+            raise ValueError(f"custom object: fixed_joints names {name!r}, the joint to operate")
+        if joint.type not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise ValueError(f"custom object: fixed joint {name!r} must be a hinge or slide joint")
+        if not isinstance(q, (int, float)) or isinstance(q, bool):
+            raise ValueError(f"custom object: fixed_joints[{name!r}] must be a number (rad or m), got {q!r}")
+        j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        lo, hi = (float(x) for x in model.jnt_range[j])
+        if model.jnt_limited[j] and not lo <= q <= hi:
+            raise ValueError(f"custom object: fixed_joints[{name!r}] = {q} lies outside the joint's range [{lo}, {hi}]")
+        b = int(model.jnt_bodyid[j])
+        if b in bodies:
+            raise ValueError(f"custom object: fixed_joints holds two joints of body {joint.parent.name!r}; one per body")
+        bodies.add(b)
+        pos, quat = model.body_pos[b].copy(), model.body_quat[b].copy()
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        rot = rot.reshape(3, 3)
+        p, a = model.jnt_pos[j], model.jnt_axis[j]
+        d = float(q) - float(model.qpos0[model.jnt_qposadr[j]])  # the body's file pose is the joint at ref
+        if joint.type == mujoco.mjtJoint.mjJNT_HINGE:  # rotate about the axis through the joint's anchor
+            dq, turn = np.empty(4), np.empty(9)
+            mujoco.mju_axisAngle2Quat(dq, a, d)
+            mujoco.mju_quat2Mat(turn, dq)
+            pos = pos + rot @ (p - turn.reshape(3, 3) @ p)
+            mujoco.mju_mulQuat(quat, quat.copy(), dq)
+        else:
+            pos = pos + rot @ (a * d)
+        body = joint.parent
+        body.pos, body.quat = pos.tolist(), quat.tolist()
+        body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT  # else a file's euler would override quat
+        spec.delete(joint)
