@@ -149,3 +149,35 @@ def test_budget_unit_sets_what_the_multiplier_reads(tmp_path, unit):
         AgentConfig(budget_unit="horizon", cost_estimate="batch")
     with pytest.raises(ValueError, match="unknown budget_unit"):
         AgentConfig(budget_unit="episode")
+
+
+def test_an_extended_run_resumes_with_its_schedule_in_the_same_env_steps(tmp_path):
+    """rl.extend: a finished run continued to more steps in a new folder; the fractional
+    budget schedule changes theta at the same env steps as the original run's."""
+    from dataclasses import replace
+
+    from csac_arm.rl.extend import extend_run
+    from csac_arm.rl.schedule import BudgetSchedule
+
+    budget = ((0.0, 0.2), (0.5, 0.1))
+    cfg = tiny(steps=100)
+    cfg = replace(cfg, agent=replace(cfg.agent, budget=budget, budget_in_fractions=True))
+    Trainer(cfg, tmp_path / "a", progress=False).train()
+    with pytest.raises(ValueError, match="another config"):
+        Trainer(replace(cfg, steps=200), tmp_path / "a", progress=False)  # the guard extend_run goes through
+    new = extend_run(tmp_path / "a", tmp_path / "b", 200)
+    assert new["steps"] == 200 and new["agent"]["budget"] == [[0.0, 0.2], [0.25, 0.1]]
+    longer = replace(cfg, steps=200, agent=replace(cfg.agent, budget=((0.0, 0.2), (0.25, 0.1))))
+    resumed = Trainer(longer, tmp_path / "b", progress=False)
+    assert resumed.step == 100
+    old = BudgetSchedule(budget, fractions=True, total_steps=100)
+    assert [resumed.agent.budget(s) for s in (0, 49, 50, 199)] == [old(0), old(49), old(50), 0.1] == [0.2, 0.2, 0.1, 0.1]
+    resumed.train()
+    assert resumed.step == 200
+    import json
+
+    assert json.loads((tmp_path / "b" / "config.json").read_text())["extended_from"]["at_step"] == 100
+    with pytest.raises(FileExistsError):
+        extend_run(tmp_path / "a", tmp_path / "b", 200)
+    with pytest.raises(ValueError, match="must exceed"):
+        extend_run(tmp_path / "a", tmp_path / "c", 100)

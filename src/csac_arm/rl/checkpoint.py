@@ -59,7 +59,8 @@ def write_run_config(out: Path, cfg: TrainConfig) -> None:
         if git_commit() not in (old.get("git_commit"), *commits):
             commits = commits + [git_commit()]
         record = dict(config=asdict(cfg), git_commit=old.get("git_commit", "unknown"),
-                      **({"resumed_commits": commits} if commits else {}))
+                      **({"resumed_commits": commits} if commits else {}),
+                      **({"extended_from": old["extended_from"]} if "extended_from" in old else {}))  # rl/extend.py
     atomic_write_json(path, record)
 
 
