@@ -288,6 +288,20 @@ def test_shipped_camera_drawer_is_its_teacher_on_an_rgbd_camera_estimate(tmp_pat
     _, pts, mask = adapt(obs)
     out = sess.run(None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
     np.testing.assert_allclose(out, policy.act(obs), atol=1e-4)
+    # near the handle, where the shipped file's near_clip shortens the estimate's offset
+    from csac_arm.envs.oracle import ScriptedOracle
+
+    assert policy.estimator.near_clip is not None
+    oracle, base = ScriptedOracle(), env.unwrapped
+    oracle.reset(env)
+    for _ in range(80):
+        obs, *_ = env.step(oracle.act(obs))
+        if np.linalg.norm(policy.estimate(obs)[:3] - base.data.site_xpos[base.scene.tcp_site]) < 0.1:
+            break
+    _, pts, mask = adapt(obs)
+    out = sess.run(None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
+    np.testing.assert_allclose(out, policy.act(obs), atol=1e-4)
+    assert np.linalg.norm(policy.last_estimate[:3] - base.data.site_xpos[base.scene.tcp_site]) < policy.estimator.near_clip[0]
 
 
 def test_task_agent_overrides_the_shared_agent_fields_for_its_task_only():

@@ -72,6 +72,31 @@ def test_estimator_offsets_its_positions_by_the_target_parts_centroid():
         TaskStateEstimator(4, 3 + c, target_class=c)
 
 
+def test_near_clip_shortens_the_target_offset_only_near_and_in_view():
+    """near_clip (d, r): the target's offset from the handle's centroid is cut to r where the
+    estimated target is within d of the tool and a handle point is in view; elsewhere, and in
+    every other output, the estimate is the unclipped one."""
+    c, handle = len(PART_CLASSES), PART_ID["handle"]
+    pts = torch.zeros(3, 4, 3 + c)
+    pts[:, :2, 3 + handle] = 1.0
+    pts[0, :2, :3] = torch.tensor([[0.05, 0.0, 0.0], [0.07, 0.0, 0.0]])  # centroid 6 cm ahead: near
+    pts[1, :2, :3] = torch.tensor([[0.30, 0.0, 0.0], [0.32, 0.0, 0.0]])  # 31 cm: far
+    mask = torch.ones(3, 4, dtype=torch.bool)
+    mask[2, :2] = False  # no handle in view
+    plain = TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=handle)
+    with torch.no_grad():
+        plain.out.weight.zero_(), plain.out.bias.zero_()
+        plain.y_mean.zero_(), plain.y_mean[0:3].copy_(torch.tensor([0.0, 0.03, 0.04]))  # a 5 cm learned offset
+    clipped = TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=handle, near_clip=(0.15, 0.02))
+    clipped.load_state_dict(plain.state_dict())
+    a, b = plain.predict(torch.zeros(3, 4), pts, mask), clipped.predict(torch.zeros(3, 4), pts, mask)
+    np.testing.assert_allclose(b[0, 0:3], [0.06, 0.012, 0.016], atol=1e-6)  # 5 cm -> 2 cm, same direction
+    np.testing.assert_allclose(b[1:], a[1:], atol=0)  # far, and unseen: unchanged
+    np.testing.assert_allclose(b[0, 3:], a[0, 3:], atol=0)
+    with pytest.raises(ValueError, match="near_clip"):
+        TaskStateEstimator(4, 3 + c, target_class=handle, near_clip=(0.0, 0.02))
+
+
 def test_voted_target_is_the_target_parts_points_plus_their_offsets():
     c = len(PART_CLASSES)
     handle = PART_ID["handle"]

@@ -138,8 +138,16 @@ class TaskStateEstimator(nn.Module):
     ``votes``: the target point is the softmax-weighted mean of the target part's points'
     votes (position + predicted offset) wherever one is in view, the regression elsewhere."""
 
-    def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256), votes: bool = False):
+    def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256), votes: bool = False,
+                 near_clip: tuple[float, float] | None = None):
         super().__init__()
+        if near_clip is not None and not (len(near_clip) == 2 and near_clip[0] > 0 and near_clip[1] >= 0):
+            raise ValueError(f"near_clip must be (distance > 0, radius >= 0) in metres, got {near_clip}")
+        self.near_clip = None if near_clip is None else (float(near_clip[0]), float(near_clip[1]))
+        """(d, r): where the estimated target lies within d of the tool and the target part is in
+        view, its learned offset from the part's centroid is shortened to at most r (a rule at
+        estimation time, not a weight; ``results/foreign/README.md``, "The offset clipped near
+        the handle")."""
         if not 0 <= target_class < point_dim - 3:
             raise ValueError(f"target_class {target_class} is not one of the {point_dim - 3} part classes")
         self.flat_dim, self.point_dim, self.target_class, self.votes = flat_dim, point_dim, target_class, votes
@@ -196,7 +204,16 @@ class TaskStateEstimator(nn.Module):
     def estimate(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The estimate (B, 18) in metres, unit vectors and joint units (what an exported
         graph computes; ``predict`` without gradients)."""
-        return self(flat, points, mask) * self.y_std + self.y_mean + self.offset(points, mask)
+        est = self(flat, points, mask) * self.y_std + self.y_mean + self.offset(points, mask)
+        if self.near_clip is None:
+            return est
+        d, r = self.near_clip
+        c = self.centroid(points, mask)
+        off = est[:, 0:3] - c
+        seen = (points[..., 3 + self.target_class] * mask).sum(1, keepdim=True) > 0
+        near = seen & (est[:, 0:3].norm(dim=1, keepdim=True) < d)  # the target in the tool frame: its distance
+        short = c + off * (r / off.norm(dim=1, keepdim=True).clamp_min(r if r > 0 else 1e-12)).clamp(max=1.0)
+        return torch.cat([torch.where(near, short, est[:, 0:3]), est[:, 3:]], dim=-1)
 
     @torch.no_grad()
     def predict(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

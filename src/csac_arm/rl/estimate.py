@@ -153,13 +153,14 @@ def save_estimated_policy(path: Path, cfg, est: TaskStateEstimator, teacher_file
     save_checkpoint(Path(path), dict(
         kind=POLICY_KIND, config=asdict(cfg), provenance=provenance,
         estimator=dict(weights=est.state_dict(), flat_dim=est.flat_dim, point_dim=est.point_dim,
-                       target_class=est.target_class, votes=est.votes),
+                       target_class=est.target_class, votes=est.votes, near_clip=est.near_clip),
         teacher=torch.load(teacher_file, map_location="cpu", weights_only=False)))
 
 
 def estimator_from_state(e: dict) -> TaskStateEstimator:
     """The (evaluation-mode) estimator of a policy file's 'estimator' entry."""
-    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"], votes=e.get("votes", False))
+    est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"], votes=e.get("votes", False),
+                             near_clip=e.get("near_clip"))
     est.load_state_dict(e["weights"])
     return est.eval()
 
