@@ -2,7 +2,7 @@ r"""An estimated-state policy file with its estimator's target offset clipped ne
 (``TaskStateEstimator.near_clip``): where the estimated target lies within ``--distance`` of
 the tool and the target part is in view, the learned offset from the part's sampled centroid
 is shortened to at most ``--radius``. The weights are unchanged; the rule is saved in the file
-(and in its ONNX graph). ``results/foreign/README.md``, "The offset clipped near the handle".
+(and in its ONNX graph). ``results/distill/README.md``, "The offset clipped near the handle".
 
     .venv/bin/python scripts/near_clip.py src/csac_arm/rl/policies/open-drawer-points.pt \
         runs/near-clip/open-drawer-points-d15-r2.pt --distance 0.15 --radius 0.02

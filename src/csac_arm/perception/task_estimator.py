@@ -146,7 +146,7 @@ class TaskStateEstimator(nn.Module):
         self.near_clip = None if near_clip is None else (float(near_clip[0]), float(near_clip[1]))
         """(d, r): where the estimated target lies within d of the tool and the target part is in
         view, its learned offset from the part's centroid is shortened to at most r (a rule at
-        estimation time, not a weight; ``results/foreign/README.md``, "The offset clipped near
+        estimation time, not a weight; ``results/distill/README.md``, "The offset clipped near
         the handle")."""
         if not 0 <= target_class < point_dim - 3:
             raise ValueError(f"target_class {target_class} is not one of the {point_dim - 3} part classes")
