@@ -14,7 +14,7 @@ import argparse
 from pathlib import Path
 
 from csac_arm.rl.checkpoint import save_checkpoint
-from csac_arm.rl.estimate import read_estimated_policy_file
+from csac_arm.rl.estimate import estimator_from_state, read_estimated_policy_file
 
 
 def main() -> None:
@@ -24,10 +24,9 @@ def main() -> None:
     ap.add_argument("--distance", type=float, required=True, help="m: clip where the estimated target is this near")
     ap.add_argument("--radius", type=float, required=True, help="m: the longest offset from the centroid kept there")
     args = ap.parse_args()
-    if args.distance <= 0 or args.radius < 0:
-        raise SystemExit(f"--distance must be > 0 and --radius >= 0, got {args.distance}, {args.radius}")
     state = read_estimated_policy_file(args.policy)
     state["estimator"]["near_clip"] = (args.distance, args.radius)
+    estimator_from_state(state["estimator"])  # the estimator's own check of (distance, radius)
     state["provenance"] = {**state.get("provenance", {}), "near_clip": dict(
         source=args.policy, distance=args.distance, radius=args.radius)}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -154,6 +154,7 @@ def test_budget_unit_sets_what_the_multiplier_reads(tmp_path, unit):
 def test_an_extended_run_resumes_with_its_schedule_in_the_same_env_steps(tmp_path):
     """rl.extend: a finished run continued to more steps in a new folder; the fractional
     budget schedule changes theta at the same env steps as the original run's."""
+    import json
     from dataclasses import replace
 
     from csac_arm.rl.extend import extend_run
@@ -174,8 +175,6 @@ def test_an_extended_run_resumes_with_its_schedule_in_the_same_env_steps(tmp_pat
     assert [resumed.agent.budget(s) for s in (0, 49, 50, 199)] == [old(0), old(49), old(50), 0.1] == [0.2, 0.2, 0.1, 0.1]
     resumed.train()
     assert resumed.step == 200
-    import json
-
     assert json.loads((tmp_path / "b" / "config.json").read_text())["extended_from"]["at_step"] == 100
     with pytest.raises(FileExistsError):
         extend_run(tmp_path / "a", tmp_path / "b", 200)

@@ -167,7 +167,11 @@ class TaskStateEstimator(nn.Module):
     def offset(self, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """What ``predict`` adds to the de-normalised output (B, 18): the centroid on the
         target and anchor rows, zero elsewhere."""
-        c = self.centroid(points, mask)
+        return self._placed(self.centroid(points, mask))
+
+    @staticmethod
+    def _placed(c: torch.Tensor) -> torch.Tensor:
+        """A centroid (B, 3) on the target and anchor rows of an (B, 18) estimate."""
         place = torch.zeros(3, ESTIMATE_DIM, dtype=c.dtype, device=c.device)  # (3, 18): centroid -> its rows
         for s in _OFFSET_FROM_CENTROID:
             place[:, s] = torch.eye(3, dtype=c.dtype, device=c.device)
@@ -204,15 +208,15 @@ class TaskStateEstimator(nn.Module):
     def estimate(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The estimate (B, 18) in metres, unit vectors and joint units (what an exported
         graph computes; ``predict`` without gradients)."""
-        est = self(flat, points, mask) * self.y_std + self.y_mean + self.offset(points, mask)
+        c = self.centroid(points, mask)
+        est = self(flat, points, mask) * self.y_std + self.y_mean + self._placed(c)
         if self.near_clip is None:
             return est
         d, r = self.near_clip
-        c = self.centroid(points, mask)
         off = est[:, 0:3] - c
         seen = (points[..., 3 + self.target_class] * mask).sum(1, keepdim=True) > 0
         near = seen & (est[:, 0:3].norm(dim=1, keepdim=True) < d)  # the target in the tool frame: its distance
-        short = c + off * (r / off.norm(dim=1, keepdim=True).clamp_min(r if r > 0 else 1e-12)).clamp(max=1.0)
+        short = c + off * (r / off.norm(dim=1, keepdim=True).clamp_min(max(r, 1e-12)))  # |offset| <= r
         return torch.cat([torch.where(near, short, est[:, 0:3]), est[:, 3:]], dim=-1)
 
     @torch.no_grad()

@@ -50,8 +50,6 @@ def extend_run(run: str | Path, out: str | Path, steps: int) -> dict:
     saved = json.loads((run / "config.json").read_text())
     config = _extend(saved["config"], steps)
     state = torch.load(run / "checkpoint.pt", map_location="cpu", weights_only=False)
-    if state["step"] > steps:
-        raise ValueError(f"extend_run: the checkpoint is at step {state['step']}, past --steps {steps}")
     out.mkdir(parents=True)
     for name in COPIED:
         src = run / name
