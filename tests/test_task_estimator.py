@@ -164,6 +164,31 @@ def test_predict_must_be_known():
         DistillConfig(teacher="x.pt", predict="state", centroids=True)
 
 
+def test_state_distill_drives_with_near_clip_and_saves_it(tmp_path, monkeypatch):
+    import csac_arm.rl.estimate as estimate
+
+    with pytest.raises(ValueError, match="near_clip.*predict 'state'"):
+        DistillConfig(teacher="x.pt", near_clip=(0.15, 0.01))
+    with pytest.raises(ValueError, match="near_clip must be"):
+        DistillConfig(teacher="x.pt", predict="state", near_clip=(0.0, 0.01))
+    assert DistillConfig(teacher="x.pt", predict="state", near_clip=[0.15, 0]).near_clip == (0.15, 0.0)
+    seen = []
+    evaluate = estimate.evaluate
+
+    def spy(policy, *a, **kw):  # the composite validated is the clipped one
+        seen.append(policy.estimator.near_clip)
+        return evaluate(policy, *a, **kw)
+
+    monkeypatch.setattr(estimate, "evaluate", spy)
+    cfg = DistillConfig(teacher=str(POLICIES_DIR / "open-drawer.pt"), obs="points-gt", predict="state",
+                        iterations=1, episodes=1, val_episodes=1, min_updates=5, epochs=1, near_clip=(0.15, 0.01))
+    run_distill(cfg, tmp_path, progress=False)
+    assert seen == [(0.15, 0.01)]
+    assert estimate.read_estimated_policy_file(tmp_path / "policy.pt")["estimator"]["near_clip"] == (0.15, 0.01)
+    with pytest.raises(ValueError, match="other settings.*near_clip"):
+        run_distill(DistillConfig(**{**cfg.__dict__, "near_clip": (0.1, 0.01), "iterations": 2}), tmp_path)
+
+
 def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch):
     import csac_arm.rl.estimate as estimate
 

@@ -20,11 +20,13 @@ def cmd_distill(args) -> int:
                         noise=args.noise, epochs=args.epochs, min_updates=args.min_updates,
                         val_episodes=args.val_episodes, centroids=args.centroids, predict=args.predict,
                         command=args.command, segmenter=args.segmenter, near_floor=args.near_floor,
-                        train_split=args.train_split, votes=args.votes)
+                        train_split=args.train_split, votes=args.votes,
+                        near_clip=args.near_clip)
     tag = (f"{args.obs}-{args.sampler}" + ("-c" if args.centroids else "") + ("-state" if args.predict == "state" else "")
            + ("-cmd" if args.command else "") + (f"-{Path(args.segmenter).stem}" if args.segmenter else "")
            + (f"-near{100 * args.near_floor:g}" if args.near_floor is not None else "")
-           + (f"-{args.train_split}" if args.train_split else "") + ("-votes" if args.votes else ""))
+           + (f"-{args.train_split}" if args.train_split else "") + ("-votes" if args.votes else "")
+           + (f"-clip{100 * args.near_clip[0]:g}-{100 * args.near_clip[1]:g}" if args.near_clip else ""))
     out = args.out or f"runs/distill/{load_agent(args.teacher)[0].task}-{tag}-s{args.seed}"
     res = run_distill(cfg, out)
     best = res["history"][res["best_iteration"]]
@@ -132,6 +134,9 @@ def add_camera_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--votes", action="store_true", help="--predict state: the target part's points vote for the "
                    "target point (each its position plus a predicted offset) instead of a regression from the pooled "
                    "feature")
+    p.add_argument("--near-clip", type=float, nargs=2, default=None, metavar=("DISTANCE", "RADIUS"),
+                   help="--predict state: the estimator drives and is validated with its target offset cut to RADIUS "
+                        "within DISTANCE of the tool (metres; TaskStateEstimator.near_clip), e.g. 0.15 0.01")
     p.add_argument("--centroids", action="store_true", help="the student's PointNet feature also carries the part "
                                                             "centroids (the handle's offset from the tool)")
     p.add_argument("--seed", type=int, default=0)

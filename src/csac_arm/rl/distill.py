@@ -42,7 +42,8 @@ from .networks import LOG_STD_MAX, LOG_STD_MIN
 from .rollout import AgentPolicy, evaluate, run_episode, to_env_action
 
 SAVED_DISTILL_DEFAULTS = {"teacher_episodes": None, "beta": 0.5, "predict": "action", "command": False,
-                          "segmenter": "", "near_floor": None}
+                          "segmenter": "", "near_floor": None,
+                          "votes": False, "near_clip": None}
 """DistillConfig fields added after runs were saved, at the value those runs had (iteration 0
 as long as the others, the teacher's share halved each iteration), for checkpoints that predate them."""
 
@@ -105,6 +106,11 @@ class DistillConfig:
     """predict 'state': the target point is voted by the target part's points (each its position
     plus a predicted offset) instead of regressed from the pooled feature
     (``perception.task_estimator.TaskStateEstimator``'s ``votes``)."""
+    near_clip: tuple[float, float] | None = None
+    """predict 'state': (distance, radius) in metres, the estimator's rule while it drives and
+    is validated (``TaskStateEstimator.near_clip``): within ``distance`` of the tool the target's
+    offset from the handle points' centroid is cut to ``radius``; saved in the policy file. So
+    DAgger collects the states that the clipped estimate leads to (None: no clip)."""
 
     def episodes_of(self, iteration: int) -> int:
         """Episodes collected in ``iteration``: ``teacher_episodes`` for iteration 0 where set."""
@@ -139,6 +145,13 @@ class DistillConfig:
         if self.near_floor is not None and (self.predict != "state" or not self.near_floor > 0):
             raise ValueError(f"near_floor weighs the state estimator's frames: it needs predict 'state' and a floor "
                              f"> 0 m, got predict {self.predict!r}, near_floor {self.near_floor}")
+        if self.near_clip is not None:
+            if self.predict != "state":
+                raise ValueError("near_clip is a rule of the state estimator: it needs predict 'state'")
+            clip = tuple(float(v) for v in self.near_clip)
+            if not (len(clip) == 2 and clip[0] > 0 and clip[1] >= 0):
+                raise ValueError(f"near_clip must be (distance > 0, radius >= 0) in metres, got {self.near_clip}")
+            object.__setattr__(self, "near_clip", clip)  # a list from JSON or the CLI compares as the tuple
         if self.noise < 0 or self.lr <= 0:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
         if self.train_split is not None and self.train_split not in TRAIN_SPLITS:

@@ -231,7 +231,8 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     adapt = ObsAdapter(env.observation_space)
     env.reset(seed=cfg.seed)
     target_class = PART_ID[env.unwrapped.scene.obj.target_part]
-    est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class, votes=cfg.votes)
+    est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class, votes=cfg.votes,
+                             near_clip=cfg.near_clip)
     opt = torch.optim.Adam(est.parameters(), lr=cfg.lr)
     if resume is not None:
         est.load_state_dict(resume["estimator"])
