@@ -280,7 +280,7 @@ def test_shipped_camera_drawer_is_its_teacher_on_an_rgbd_camera_estimate(tmp_pat
     cfg, policy = load_policy(policy_file)
     assert cfg.obs == "points" and cfg.command and cfg.segmenter == "segmenter-rgbd.pt"  # learned RGB-D masks
     env = make_env_for(cfg, "test")
-    obs, _ = env.reset(seed=3)
+    obs, _ = env.reset(seed=4)  # an episode whose estimate comes within near_clip of the tool
     assert "task" not in obs and set(obs) >= {"points", "command", "tcp_pose"}
     spec = export_onnx(policy_file, tmp_path / "drawer.onnx")
     sess, adapt = ort.InferenceSession(str(tmp_path / "drawer.onnx")), ObsAdapter(env.observation_space)
@@ -292,16 +292,18 @@ def test_shipped_camera_drawer_is_its_teacher_on_an_rgbd_camera_estimate(tmp_pat
     from csac_arm.envs.oracle import ScriptedOracle
 
     assert policy.estimator.near_clip is not None
+    near = policy.estimator.near_clip[0]
     oracle, base = ScriptedOracle(), env.unwrapped
     oracle.reset(env)
     for _ in range(80):
-        obs, *_ = env.step(oracle.act(obs))
-        if np.linalg.norm(policy.estimate(obs)[:3] - base.data.site_xpos[base.scene.tcp_site]) < 0.1:
+        obs, _, term, trunc, _ = env.step(oracle.act(obs))
+        assert not (term or trunc), "the oracle's approach never brought the estimate within near_clip's distance"
+        if np.linalg.norm(policy.estimate(obs)[:3] - base.data.site_xpos[base.scene.tcp_site]) < 0.8 * near:
             break
     _, pts, mask = adapt(obs)
     out = sess.run(None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
     np.testing.assert_allclose(out, policy.act(obs), atol=1e-4)
-    assert np.linalg.norm(policy.last_estimate[:3] - base.data.site_xpos[base.scene.tcp_site]) < policy.estimator.near_clip[0]
+    assert np.linalg.norm(policy.last_estimate[:3] - base.data.site_xpos[base.scene.tcp_site]) < near
 
 
 def test_task_agent_overrides_the_shared_agent_fields_for_its_task_only():
