@@ -127,6 +127,15 @@ def task_state_from_estimate_t(est: torch.Tensor, tcp_pose: torch.Tensor, obs_ve
     return torch.cat(parts, -1)
 
 
+def checked_near_clip(near_clip) -> tuple[float, float] | None:
+    """``near_clip`` as (distance, radius) floats in metres, or None; anything else is an error."""
+    if near_clip is None:
+        return None
+    if not (len(near_clip) == 2 and near_clip[0] > 0 and near_clip[1] >= 0):
+        raise ValueError(f"near_clip must be (distance > 0, radius >= 0) in metres, got {near_clip}")
+    return float(near_clip[0]), float(near_clip[1])
+
+
 class TaskStateEstimator(nn.Module):
     """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18).
 
@@ -141,9 +150,7 @@ class TaskStateEstimator(nn.Module):
     def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256), votes: bool = False,
                  near_clip: tuple[float, float] | None = None):
         super().__init__()
-        if near_clip is not None and not (len(near_clip) == 2 and near_clip[0] > 0 and near_clip[1] >= 0):
-            raise ValueError(f"near_clip must be (distance > 0, radius >= 0) in metres, got {near_clip}")
-        self.near_clip = None if near_clip is None else (float(near_clip[0]), float(near_clip[1]))
+        self.near_clip = checked_near_clip(near_clip)
         """(d, r): where the estimated target lies within d of the tool and the target part is in
         view, its learned offset from the part's centroid is shortened to at most r (a rule at
         estimation time, not a weight; ``results/distill/README.md``, "The offset clipped near

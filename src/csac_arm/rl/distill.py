@@ -32,6 +32,7 @@ from tqdm import tqdm
 from ..common.io import atomic_write_csv, atomic_write_json
 from ..common.seeding import seed_everything
 from ..envs import state_observation_space
+from ..perception.task_estimator import checked_near_clip
 from .agent import Agent
 from .buffer import ObsAdapter
 from .checkpoint import git_commit, load_agent, load_checkpoint, save_checkpoint, save_policy, teacher_provenance
@@ -148,10 +149,8 @@ class DistillConfig:
         if self.near_clip is not None:
             if self.predict != "state":
                 raise ValueError("near_clip is a rule of the state estimator: it needs predict 'state'")
-            clip = tuple(float(v) for v in self.near_clip)
-            if not (len(clip) == 2 and clip[0] > 0 and clip[1] >= 0):
-                raise ValueError(f"near_clip must be (distance > 0, radius >= 0) in metres, got {self.near_clip}")
-            object.__setattr__(self, "near_clip", clip)  # a list from JSON or the CLI compares as the tuple
+            # a list from JSON or the CLI compares as the tuple
+            object.__setattr__(self, "near_clip", checked_near_clip(self.near_clip))
         if self.noise < 0 or self.lr <= 0:
             raise ValueError(f"need noise >= 0 and lr > 0, got {self.noise}, {self.lr}")
         if self.train_split is not None and self.train_split not in TRAIN_SPLITS:
