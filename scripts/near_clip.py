@@ -13,8 +13,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from csac_arm.perception.task_estimator import checked_near_clip
 from csac_arm.rl.checkpoint import save_checkpoint
-from csac_arm.rl.estimate import estimator_from_state, read_estimated_policy_file
+from csac_arm.rl.estimate import read_estimated_policy_file
 
 
 def main() -> None:
@@ -25,8 +26,7 @@ def main() -> None:
     ap.add_argument("--radius", type=float, required=True, help="m: the longest offset from the centroid kept there")
     args = ap.parse_args()
     state = read_estimated_policy_file(args.policy)
-    state["estimator"]["near_clip"] = (args.distance, args.radius)
-    estimator_from_state(state["estimator"])  # the estimator's own check of (distance, radius)
+    state["estimator"]["near_clip"] = checked_near_clip((args.distance, args.radius))  # the estimator's own check
     state["provenance"] = {**state.get("provenance", {}), "near_clip": dict(
         source=args.policy, distance=args.distance, radius=args.radius)}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
