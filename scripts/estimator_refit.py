@@ -9,7 +9,11 @@ on the last iteration's new frames: the composite's own states on objects the fi
 - ``near``: each frame weighted by 1 / max(tool-to-target distance, 5 cm), mean weight 1;
 - ``target5``: the three target rows weighted 5x;
 - ``votes``, ``votes-near``: the base and near losses for an estimator whose target point the
-  handle's points vote for (``TaskStateEstimator(votes=True)``).
+  handle's points vote for (``TaskStateEstimator(votes=True)``);
+- ``drop``: the base loss with part dropout: in each training frame every part class but the
+  target's is removed from the input with probability ``DROP_P`` (as if out of view), so that
+  the estimate cannot lean on the front alone (hiding the panel takes the camera drawer on
+  Playground's cabinet to 0 of 20: ``results/foreign/README.md``).
 
     .venv/bin/python scripts/estimator_refit.py \
         runs/distill/open-drawer-points-state-cmd-rgbd-e60-s0/checkpoint.pt near 3000 --seed 0
@@ -33,8 +37,9 @@ from csac_arm.common.io import atomic_write_json
 from csac_arm.envs.objects import PART_ID
 from csac_arm.perception.task_estimator import TaskStateEstimator, estimate_loss
 
-VARIANTS = ("base", "near", "target5", "votes", "votes-near")
+VARIANTS = ("base", "near", "target5", "votes", "votes-near", "drop")
 NEAR_FLOOR = 0.05  # m: closer frames weigh as much as one at 5 cm
+DROP_P = 0.3
 
 
 def load_frames(args) -> tuple[dict, np.ndarray, list[tuple[str, dict, np.ndarray]]]:
@@ -66,6 +71,16 @@ def errors_by_distance(est: TaskStateEstimator, frames: dict, y: np.ndarray) -> 
     out["p90 <15cm"] = round(float(np.percentile(e[near], 90)) * 1000, 1) if near.any() else None
     out["frames"] = int(len(y))
     return out
+
+
+def drop_parts(points: torch.Tensor, mask: torch.Tensor, target_class: int, p: float, rng) -> torch.Tensor:
+    """``mask`` with each non-target part class removed from each frame with probability ``p``."""
+    classes = points.shape[-1] - 3
+    drop = torch.as_tensor(rng.random((points.shape[0], classes)) < p)
+    drop[:, target_class] = False
+    onehot = points[..., 3:] > 0.5  # (B, N, C)
+    gone = (onehot & drop[:, None, :]).any(-1)
+    return mask * (~gone).to(mask.dtype)
 
 
 def main() -> None:
@@ -105,6 +120,8 @@ def main() -> None:
     for _ in range(args.updates):
         idx = torch.as_tensor(rng.integers(0, cut, size=64))
         o, p, m, t = tr["obs"][idx], tr["points"][idx], tr["mask"][idx], ytr[idx]
+        if args.variant == "drop":
+            m = drop_parts(p, m, est.target_class, DROP_P, rng)
         if args.variant != "target5":  # near: the distill option --near-floor 0.05
             loss = estimate_loss(est, o, p, m, t, NEAR_FLOOR if args.variant.endswith("near") else None)
         else:  # target5: the same squared errors, the target rows weighted
