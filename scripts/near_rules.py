@@ -47,17 +47,15 @@ def patched(trigger: str, distance: float | None, snap: float | None, ratio: flo
         est_near = est[:, 0:3].norm(dim=1, keepdim=True) < d
         cen_near = c.norm(dim=1, keepdim=True) < d
         near = seen & {"estimate": est_near, "centroid": cen_near, "either": est_near | cen_near}[trigger]
-        off = est[:, 0:3] - c
-        short = c + off * (r / off.norm(dim=1, keepdim=True).clamp_min(max(r, 1e-12)))
-        target = torch.where(near, short, est[:, 0:3])
+        target = torch.where(near, te.shortened_offset(est[:, 0:3], c, r), est[:, 0:3])
         x, y = est[:, 3:6], est[:, 6:9]
         if snap is not None:
             n = w.sum(1, keepdim=True)
             q = points[..., :3].float() - c[:, None]
             cov = torch.einsum("bn,bni,bnj->bij", w, q, q) / n.clamp_min(1.0)[..., None]
             evals, evecs = torch.linalg.eigh(cov.double() + 1e-9 * torch.eye(3, dtype=torch.float64))
-            b = evecs[..., -1].float()  # the principal axis, signed like the estimate's bar axis
-            b = b * torch.sign((b * y).sum(1, keepdim=True) + 1e-12)
+            b = evecs[..., -1].float()  # the principal axis,
+            b = b * torch.sign((b * y).sum(1, keepdim=True) + 1e-12)  # signed like the estimate's bar axis
             long = (evals[:, -1] / evals[:, -2].clamp_min(1e-12)).float()[:, None] > ratio
             where = (n >= 5) & long & ((target.norm(dim=1, keepdim=True) < snap) | (snap >= 1.0))
             xn = x - (x * b).sum(1, keepdim=True) * b

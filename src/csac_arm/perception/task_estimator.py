@@ -136,6 +136,13 @@ def checked_near_clip(near_clip) -> tuple[float, float] | None:
     return float(near_clip[0]), float(near_clip[1])
 
 
+def shortened_offset(target: torch.Tensor, centroid: torch.Tensor, radius: float) -> torch.Tensor:
+    """``target`` (B, 3) moved towards ``centroid`` (B, 3) along their offset until it is at most
+    ``radius`` long (``TaskStateEstimator.near_clip``'s correction)."""
+    off = target - centroid
+    return centroid + off * (radius / off.norm(dim=1, keepdim=True).clamp_min(max(radius, 1e-12)))
+
+
 class TaskStateEstimator(nn.Module):
     """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18).
 
@@ -220,11 +227,9 @@ class TaskStateEstimator(nn.Module):
         if self.near_clip is None:
             return est
         d, r = self.near_clip
-        off = est[:, 0:3] - c
         seen = (points[..., 3 + self.target_class] * mask).sum(1, keepdim=True) > 0
         near = seen & (est[:, 0:3].norm(dim=1, keepdim=True) < d)  # the target in the tool frame: its distance
-        short = c + off * (r / off.norm(dim=1, keepdim=True).clamp_min(max(r, 1e-12)))  # |offset| <= r
-        return torch.cat([torch.where(near, short, est[:, 0:3]), est[:, 3:]], dim=-1)
+        return torch.cat([torch.where(near, shortened_offset(est[:, 0:3], c, r), est[:, 0:3]), est[:, 3:]], dim=-1)
 
     @torch.no_grad()
     def predict(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
