@@ -7,7 +7,7 @@ the tool. Two variants, applied at estimation time with the weights unchanged:
 
 - ``--trigger centroid`` (or ``either``): the rule acts where the handle points' *centroid*
   lies within d (or either does): a far-off estimate is then clipped too;
-- ``--snap D``: where the estimated target lies within D of the tool (D >= 1 m: everywhere) and
+- ``--snap D``: where the estimated target lies within D of the tool (``inf``: everywhere) and
   the handle's sampled points are elongated (eigenvalue ratio above ``--snap-ratio``, at least
   5 points), the grasp frame's bar axis (its y column) is replaced by the points' principal
   axis, and its x column re-orthogonalised to it (the grasp frame is the rest of what the
@@ -36,8 +36,7 @@ def patched(trigger: str, distance: float | None, snap: float | None, ratio: flo
     """``TaskStateEstimator.estimate`` with the chosen near rule."""
 
     def estimate(self, flat, points, mask):
-        c = self.centroid(points, mask)
-        est = self(flat, points, mask) * self.y_std + self.y_mean + self._placed(c)
+        est, c = self.unclipped_estimate(flat, points, mask)
         if self.near_clip is None:
             return est
         d = distance if distance is not None else self.near_clip[0]
@@ -57,7 +56,7 @@ def patched(trigger: str, distance: float | None, snap: float | None, ratio: flo
             b = evecs[..., -1].float()  # the principal axis,
             b = b * torch.sign((b * y).sum(1, keepdim=True) + 1e-12)  # signed like the estimate's bar axis
             long = (evals[:, -1] / evals[:, -2].clamp_min(1e-12)).float()[:, None] > ratio
-            where = (n >= 5) & long & ((target.norm(dim=1, keepdim=True) < snap) | (snap >= 1.0))
+            where = (n >= 5) & long & (target.norm(dim=1, keepdim=True) < snap)
             xn = x - (x * b).sum(1, keepdim=True) * b
             xn = xn / xn.norm(dim=1, keepdim=True).clamp_min(1e-8) * x.norm(dim=1, keepdim=True)
             x, y = torch.where(where, xn, x), torch.where(where, b * y.norm(dim=1, keepdim=True), y)
@@ -74,7 +73,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--trigger", choices=TRIGGERS, default="estimate")
     ap.add_argument("--distance", type=float, default=None, help="m: the rule's d (default the file's)")
-    ap.add_argument("--snap", type=float, default=None, help="m: snap the grasp frame's bar axis within this")
+    ap.add_argument("--snap", type=float, default=None, help="m: snap the grasp frame's bar axis within this (inf: everywhere)")
     ap.add_argument("--snap-ratio", type=float, default=4.0)
     args = ap.parse_args(argv[:cut])
     if args.distance is not None and args.distance <= 0:

@@ -219,11 +219,16 @@ class TaskStateEstimator(nn.Module):
         """True estimate targets (B, 18) in the output's normalised space (the loss's)."""
         return (targets - self.offset(points, mask) - self.y_mean) / self.y_std
 
+    def unclipped_estimate(self, flat: torch.Tensor, points: torch.Tensor,
+                           mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The estimate (B, 18) before ``near_clip``, and the target part's centroid (B, 3) it is placed on."""
+        c = self.centroid(points, mask)
+        return self(flat, points, mask) * self.y_std + self.y_mean + self._placed(c), c
+
     def estimate(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """The estimate (B, 18) in metres, unit vectors and joint units (what an exported
         graph computes; ``predict`` without gradients)."""
-        c = self.centroid(points, mask)
-        est = self(flat, points, mask) * self.y_std + self.y_mean + self._placed(c)
+        est, c = self.unclipped_estimate(flat, points, mask)
         if self.near_clip is None:
             return est
         d, r = self.near_clip
