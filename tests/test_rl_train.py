@@ -57,6 +57,36 @@ def test_keep_best_keeps_the_best_validation_policy(tmp_path):
     assert agent.act(np.zeros(agent.obs_dim, np.float32), deterministic=True).shape == (8,)
 
 
+def test_keep_best_confirms_candidates_on_further_episodes(tmp_path):
+    """confirm_episodes: a policy that passes the periodic screen is scored on both sets
+    together, and best.pt is the best pooled score, not the luckiest periodic one."""
+    from csac_arm.rl.checkpoint import load_checkpoint
+
+    with pytest.raises(ValueError, match="confirm_episodes"):
+        tiny(eval_every=100, eval_split="sample", confirm_episodes=2)  # without keep_best
+    t = Trainer(tiny(steps=400, keep_best=True, eval_every=100, eval_episodes=2, eval_split="sample",
+                     confirm_episodes=3), tmp_path / "r", progress=False)
+    t.train()
+    evals = [r for r in t.rows if r["kind"] == "eval"]
+    confirmed = [r for r in evals if "confirm_success_rate" in r]
+    assert confirmed and confirmed[0] is evals[0]  # the first evaluation has nothing to beat
+    best = None
+    for r in evals:  # replay the rule on the logged figures
+        periodic = (r["eval_success_rate"], -r["eval_energy"])
+        if best is not None and periodic <= best[:2]:
+            assert "confirm_success_rate" not in r  # failed the screen: not re-measured
+            continue
+        assert r["pooled_energy"] == pytest.approx((2 * r["eval_energy"] + 3 * r["confirm_energy"]) / 5)
+        pooled = (r["pooled_success_rate"], -r["pooled_energy"])
+        if best is None or pooled > best[:2]:
+            best = (*pooled, r["step"])
+            assert r["best_step"] == r["step"]
+    saved = load_checkpoint(tmp_path / "r" / "best.pt")["provenance"]
+    assert saved["step"] == best[2] == t.best[2]
+    assert saved["validation"]["pooled"]["energy"] == pytest.approx(-best[1])
+    assert saved["validation"]["confirmation"]["success_rate"] in (0.0, 1 / 3, 2 / 3, 1.0)
+
+
 def test_a_run_from_before_newer_fields_resumes(tmp_path):
     """A run folder whose config.json and checkpoint predate fields added since (here
     keep_best, precision, compile) resumes; a changed value of an old field is refused."""

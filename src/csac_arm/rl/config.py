@@ -283,6 +283,16 @@ class TrainConfig:
     energy) as best.pt in the run folder (a policy file: ``csac-arm evaluate --checkpoint``,
     ``ship_policies``). Model selection, so it needs validation episodes: eval_split the run's
     ``val_split`` (never the held-out test ids), and eval_every > 0."""
+    confirm_episodes: int = 0
+    """keep_best's second look: a periodic evaluation that beats best.pt's score is measured
+    again on this many further validation episodes (seeds from ``confirm_seed``, the same
+    each time), and best.pt keeps the policy with the best success, then energy, over both
+    sets together. The best of many 20-episode evaluations is mostly their luck
+    (results/cpu-scratch-wide/door-s2: 0.95 periodic, 0.66 on 60 validation episodes).
+    0: select on the periodic evaluations alone."""
+    confirm_seed: int = 30_000
+    """Seed of the first confirmation episode: apart from the periodic ones (``eval_seed``),
+    the grid's validation (``VALIDATION_SEED``) and the test seeds."""
     objects: tuple[str, ...] = ()
     """Custom object files (JSON, README "Bring your own object"): the run trains and
     evaluates on these instead of the procedural objects of the splits."""
@@ -348,6 +358,9 @@ class TrainConfig:
             raise ValueError(f"keep_best selects a model on the periodic evaluations: it needs them on the run's "
                              f"validation objects, eval_split {self.val_split!r} for train_split {self.train_split!r} "
                              f"(never the test ids), and eval_every > 0, got {self.eval_split!r}, {self.eval_every}")
+        if self.confirm_episodes < 0 or (self.confirm_episodes and not self.keep_best):
+            raise ValueError(f"confirm_episodes re-measures keep_best's candidates: it needs keep_best and a count "
+                             f">= 0, got keep_best {self.keep_best}, confirm_episodes {self.confirm_episodes}")
         if (self.bc_steps or self.critic_warmup) and not self.demos:
             raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
         # Derived fields (frozen dataclass: set once, here).

@@ -269,17 +269,42 @@ class Trainer:
         bar.set_postfix(ret=f"{ep.ret:.1f}", succ=int(ep.success), lam=f"{self.agent.lam:.3f}")
 
     def _evaluate(self) -> dict:
-        if isinstance(self.eval_env, TargetNoise):  # the same biases every evaluation, as the same objects
-            self.eval_env.reseed(self._eval_noise_seed)
-        res = evaluate_policy(self.agent, self.eval_env, self.adapt, self.cfg.eval_episodes, seed=self.cfg.eval_seed)
-        self.log.add(dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s,
-                          **{f"eval_{k}": v for k, v in res.items()}), "eval")
-        key = [res["success_rate"], -res["energy"], self.step]
-        if self.cfg.keep_best and (self.best is None or key[:2] > self.best[:2]):
-            # (A crash before the next checkpoint loses self.best, not best.pt: the resumed
-            # run compares against the checkpoint's older best and may overwrite it.)
-            self.best = key
-            save_policy(self.out / "best.pt", self.cfg, self.agent, dict(
-                run=str(self.out), git_commit=git_commit(), step=self.step, note="best periodic evaluation (keep_best)",
-                validation={k: v for k, v in res.items() if k != "episodes"}))
+        res = self._measure(self.cfg.eval_episodes, self.cfg.eval_seed)
+        row = dict(kind="eval", step=self.step, episode=self.episode, wall_s=self.wall_s,
+                   **{f"eval_{k}": v for k, v in res.items()})
+        if self.cfg.keep_best:
+            self._keep_if_best(res, row)
+        self.log.add(row, "eval")
         return res
+
+    def _measure(self, episodes: int, seed: int) -> dict:
+        if isinstance(self.eval_env, TargetNoise):  # the same biases every evaluation, as the same objects
+            self.eval_env.reseed(self._eval_noise_seed + seed - self.cfg.eval_seed)
+        return evaluate_policy(self.agent, self.eval_env, self.adapt, episodes, seed=seed)
+
+    def _keep_if_best(self, res: dict, row: dict) -> None:
+        """best.pt <- this policy if its score, [success, -energy], beats best.pt's. With
+        confirm_episodes, a policy that passes on the periodic episodes is scored on those and
+        the confirmation episodes together, and best.pt's score is always such a pooled one."""
+        cfg = self.cfg
+        key = [res["success_rate"], -res["energy"], self.step]
+        if self.best is not None and key[:2] <= self.best[:2]:
+            return
+        measured = {k: v for k, v in res.items() if k != "episodes"}
+        if cfg.confirm_episodes:
+            conf = self._measure(cfg.confirm_episodes, cfg.confirm_seed)
+            n, m = cfg.eval_episodes, cfg.confirm_episodes
+            pooled = {k: (n * res[k] + m * conf[k]) / (n + m) for k in ("success_rate", "energy")}
+            row.update(confirm_success_rate=conf["success_rate"], confirm_energy=conf["energy"],
+                       pooled_success_rate=pooled["success_rate"], pooled_energy=pooled["energy"])
+            key = [pooled["success_rate"], -pooled["energy"], self.step]
+            measured.update(confirmation={k: v for k, v in conf.items() if k != "episodes"}, pooled=pooled)
+            if self.best is not None and key[:2] <= self.best[:2]:
+                return
+        # (A crash before the next checkpoint loses self.best, not best.pt: the resumed
+        # run compares against the checkpoint's older best and may overwrite it.)
+        self.best = key
+        row["best_step"] = self.step
+        save_policy(self.out / "best.pt", cfg, self.agent, dict(
+            run=str(self.out), git_commit=git_commit(), step=self.step, note="best periodic evaluation (keep_best)",
+            validation=measured))
