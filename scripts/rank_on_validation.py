@@ -6,8 +6,12 @@ their own val.json files do not rank them: every candidate is measured here on e
 on the same episodes (seeds from ``VALIDATION_SEED``, never a test id). Rule: the highest
 mean success over the sets, then the lowest mean energy, as `ship_policies.py` ranks on one
 set. Results go to ``--json`` after each evaluation (atomic), so a rerun resumes; each entry
-is keyed by the file's path and a hash of its bytes, so a file that changed since (a reshipped
-policy, a run's checkpoint.pt that has trained on) is measured again, never read back stale.
+is keyed by the file's path, a hash of its bytes and a hash of what measured it (the package's
+source, torch and MuJoCo versions, the CPU model), so a file that changed since (a reshipped
+policy, a run's checkpoint.pt that has trained on), or one measured by other code or on another
+machine, is measured again, never read back stale: the same policy file moved by an episode of
+50 between two sessions (results/cpu-scratch-wide/door-s2/README.md), so a ranking compares
+candidates measured in one setting.
 
     .venv/bin/python scripts/rank_on_validation.py src/csac_arm/rl/policies/open-drawer.pt \\
         runs/cpu-scratch-wide/open-drawer/csac-scratch/seed0/best.pt \\
@@ -41,6 +45,25 @@ def file_id(path: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:12]
 
 
+def setting_id() -> str:
+    """The first 12 hex digits of a hash of what evaluates: the package's Python source, the
+    torch and MuJoCo versions and the CPU model (floating point differs between CPUs)."""
+    import platform
+
+    import mujoco
+    import torch
+
+    import csac_arm
+
+    h = hashlib.sha256()
+    for f in sorted(Path(csac_arm.__file__).parent.rglob("*.py")):
+        h.update(f.read_bytes())
+    cpu = next((line for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
+               platform.processor()) if Path("/proc/cpuinfo").exists() else platform.processor()
+    h.update(f"{torch.__version__} {mujoco.__version__} {cpu}".encode())
+    return h.hexdigest()[:12]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("policies", nargs="+", help="checkpoints or shipped policy files of one task")
@@ -54,7 +77,8 @@ def main() -> None:
     tasks = {p: load_agent(p)[0].task for p in args.policies}  # before any evaluation, not after all of them
     if len(set(tasks.values())) != 1:
         raise SystemExit(f"rank_on_validation: the policies are of several tasks: {tasks}")
-    ids = {p: file_id(p) for p in args.policies}
+    setting = setting_id()
+    ids = {p: f"{file_id(p)}/{setting}" for p in args.policies}
     out = Path(args.json)
     table = json.loads(out.read_text()) if out.exists() else {}
     for p in args.policies:
