@@ -178,7 +178,8 @@ def test_precision_auto_is_resolved_and_old_files_read_as_fp32():
     from csac_arm.common.precision import cpu_has_bf16
     from csac_arm.rl.config import train_config_from_dict
 
-    assert AgentConfig().precision == ("bf16" if cpu_has_bf16() else "fp32")
+    assert AgentConfig().precision == "fp32"  # the default: bf16 learned worse from scratch
+    assert AgentConfig(precision="auto").precision == ("bf16" if cpu_has_bf16() else "fp32")
     assert AgentConfig(device="cuda").precision == "fp32"
     assert train_config_from_dict({"agent": {}}, saved=True).agent.precision == "fp32"  # an old run's file
     assert train_config_from_dict({"agent": {}}).agent.precision == AgentConfig().precision  # a new grid trial

@@ -62,7 +62,8 @@ def cmd_train(args) -> int:
     # are resolved by the configs themselves, the same way for the grid.
     agent = AgentConfig(method=args.method, device=args.device, multiplier=args.multiplier,
                         budget_in_fractions=args.budget_fractions, bc_weight=args.bc_weight,
-                        lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate, precision=args.precision,
+                        lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate,
+                        **({} if args.precision is None else {"precision": args.precision}),
                         compile={"auto": None, "on": True, "off": False}[args.compile])
     cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
                       eval_every=args.eval_every, eval_episodes=args.eval_episodes,
@@ -210,8 +211,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None, help="run folder (default runs/TASK/METHOD-OBS-sSEED); re-run to resume")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--precision", choices=("auto", "bf16", "fp32"), default="auto",
-                   help="the updates' hidden layers (auto: bf16 on CPUs with AMX/AVX-512 bf16, else fp32)")
+    p.add_argument("--precision", choices=("auto", "bf16", "fp32"), default=None,
+                   help="the updates' hidden layers (default AgentConfig's fp32; auto: bf16 on CPUs with "
+                        "AMX/AVX-512 bf16, else fp32)")
     p.add_argument("--compile", choices=("auto", "on", "off"), default="auto",
                    help="torch.compile the update's forward passes (auto: on for runs of at least 20k steps)")
     p.add_argument("--multiplier", default="dual", choices=["dual", "pid"])

@@ -139,11 +139,14 @@ class AgentConfig:
     grasp needs to about a centimetre and a max pool blurs (results/distill, drawer)."""
     device: str = "cpu"
     """'cpu' or 'cuda' (when available)."""
-    precision: str = "auto"
-    """Of the updates' hidden layers: 'bf16' (bfloat16 autocast; the output layers and every
-    loss stay float32, the weights and Adam's state are float32) or 'fp32'. 'auto': bf16 on
-    a CPU with AMX or AVX-512 bfloat16 instructions (4-10x faster matmuls at these sizes),
-    else fp32. Acting is float32 always."""
+    precision: str = "fp32"
+    """Of the updates' hidden layers: 'fp32' or 'bf16' (bfloat16 autocast; the output layers
+    and every loss stay float32, the weights and Adam's state are float32). 'auto': bf16 on
+    a CPU with AMX or AVX-512 bfloat16 instructions, else fp32. Acting is float32 always.
+    float32 by default: bf16 runs about twice the env steps per second on such a CPU but
+    learned worse from scratch, the same wide-door seeds reaching a higher multiplier and a
+    lower validated success (results/cpu-scratch-wide/door-confirm/README.md); a 6k-step
+    demo-seeded pilot had shown no difference (results/pilots/precision/)."""
     compile: bool | None = None
     """torch.compile (inductor) of the networks' forward passes inside the update (fuses the
     casts, layer norms and activations around the matmuls; about 30 s of compiling at the
