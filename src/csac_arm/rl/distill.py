@@ -124,7 +124,8 @@ class DistillConfig:
                         point_centroids=self.centroids)
         return replace(teacher_cfg, obs=self.obs, sampler=self.sampler, command=self.command,
                        segmenter=self.segmenter, seed=self.seed, train_split=self.train_split or teacher_cfg.train_split,
-                       keep_best=False, demos=None, bc_steps=0, critic_warmup=0, init_policy=None, agent=agent)
+                       keep_best=False, confirm_episodes=0, demos=None, bc_steps=0, critic_warmup=0, init_policy=None,
+                       agent=agent)
 
     def __post_init__(self):
         if self.obs not in POINT_OBS:
