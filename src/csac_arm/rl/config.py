@@ -291,7 +291,7 @@ class TrainConfig:
     again on this many further validation episodes (seeds from ``confirm_seed``, the same
     each time), and best.pt keeps the policy with the best success, then energy, over both
     sets together. The best of many 20-episode evaluations is mostly their luck
-    (results/cpu-scratch-wide/door-s2: 0.95 periodic, 0.66 on 60 validation episodes).
+    (results/cpu-scratch-wide/door-s2: 0.95 periodic, 62-70 % on 60 validation episodes).
     0: select on the periodic evaluations alone."""
     confirm_seed: int = 30_000
     """Seed of the first confirmation episode: apart from the periodic ones (``eval_seed``),
