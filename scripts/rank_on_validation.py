@@ -7,7 +7,7 @@ on the same episodes (seeds from ``VALIDATION_SEED``, never a test id). Rule: th
 mean success over the sets, then the lowest mean energy, as `ship_policies.py` ranks on one
 set. Results go to ``--json`` after each evaluation (atomic), so a rerun resumes; each entry
 is keyed by the file's path, a hash of its bytes and a hash of what measured it (the package's
-source, torch and MuJoCo versions, the CPU model), so a file that changed since (a reshipped
+source, torch and MuJoCo versions, the CPU's model and flags), so a file that changed since (a reshipped
 policy, a run's checkpoint.pt that has trained on), or one measured by other code or on another
 machine, is measured again, never read back stale: the same policy file moved by an episode of
 50 between two sessions (results/cpu-scratch-wide/door-s2/README.md), so a ranking compares
@@ -47,7 +47,8 @@ def file_id(path: str) -> str:
 
 def setting_id() -> str:
     """The first 12 hex digits of a hash of what evaluates: the package's Python source, the
-    torch and MuJoCo versions and the CPU model (floating point differs between CPUs)."""
+    torch and MuJoCo versions and the CPU's model and flags (floating point differs between
+    CPUs; two EPYCs of these sessions share the model name "AMD EPYC", not the flags)."""
     import platform
 
     import mujoco
@@ -58,9 +59,10 @@ def setting_id() -> str:
     h = hashlib.sha256()
     for f in sorted(Path(csac_arm.__file__).parent.rglob("*.py")):
         h.update(f.read_bytes())
-    cpu = next((line for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")),
-               platform.processor()) if Path("/proc/cpuinfo").exists() else platform.processor()
-    h.update(f"{torch.__version__} {mujoco.__version__} {cpu}".encode())
+    cpuinfo = Path("/proc/cpuinfo")
+    lines = cpuinfo.read_text().splitlines() if cpuinfo.exists() else []
+    cpu = [next((x for x in lines if x.startswith(k)), "") for k in ("model name", "flags")]
+    h.update(f"{torch.__version__} {mujoco.__version__} {platform.processor()} {cpu}".encode())
     return h.hexdigest()[:12]
 
 
