@@ -117,6 +117,36 @@ def test_wider_drawers_have_the_fronts_the_wide_ones_lack():
         make_object("drawer", 1_000_000, family="widest")
 
 
+def test_wider_doors_have_levers_and_stiff_hinges():
+    """ADROIT's door (a hub post, its bar hanging from the tip, a 2 N m hinge) is what the wider
+    doors add: levers both ways, the grasp site on the bar and clear of the hub for the pads."""
+    import mujoco
+
+    from csac_arm.envs.objects.handles import PAD_HALF
+
+    rng = np.random.default_rng(0)
+    doors = [make_object("door", draw_instance("sample-wider", rng), family="wider") for _ in range(80)]
+    levers = [o for o in doors if o.params["handle_type"] == "lever"]
+    assert 10 < len(levers) < 40 and {o.params["handle_vertical"] for o in levers} == {True, False}
+    assert 10 < sum(o.params["friction"] > 0.6 for o in doors) < 40
+    for o in levers:
+        m = o.spec.compile()
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        hub, bar = [g for g in range(m.ngeom) if o.parts.get(m.geom(g).name) == "handle"]
+        assert (m.geom_type[hub], m.geom_type[bar]) == (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE)
+        site = d.site_xpos[m.site("grasp").id]
+        axis = d.geom_xmat[bar].reshape(3, 3)[:, 2]
+        rel = site - d.geom_xpos[bar]
+        assert np.linalg.norm(rel - (rel @ axis) * axis) < 1e-6  # on the bar's axis
+        assert abs(rel @ axis) <= m.geom_size[bar, 1] - PAD_HALF[1] + 1e-9  # the pads stay on the bar
+        hub_axis = d.geom_xmat[hub].reshape(3, 3)[:, 2]
+        to_hub = site - d.geom_xpos[hub]
+        assert np.linalg.norm(to_hub - (to_hub @ hub_axis) * hub_axis) >= m.geom_size[hub, 0] + PAD_HALF[1]
+    base_doors = [make_object("door", i) for i in range(40)]
+    assert all(o.params["handle_type"] != "lever" and o.params["friction"] <= 0.3 for o in base_doors)
+
+
 def test_wide_objects_reach_past_the_base_ranges_and_keep_their_own_names():
     from csac_arm.envs.objects.handles import PAD_CLEARANCE, STANDOFF
 

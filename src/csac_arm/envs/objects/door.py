@@ -1,11 +1,11 @@
-"""Cabinet with one hinged door (left or right hinge) and a bar, knob or U handle."""
+"""Cabinet with one hinged door (left or right hinge) and a bar, knob, U or lever handle."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, chance, draw, object_stream, random_color
-from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle, draw_bar_style, range_families
+from .handles import BASE_HANDLES, HANDLE_TYPES, WIDE_HANDLES, HandleRanges, add_handle, add_lever, draw_bar_style, range_families
 
 WALL = 0.018  # carcass wall and door thickness (m)
 
@@ -30,14 +30,21 @@ class DoorRanges:
     horizontal: float = 0.0
     """Probability of a horizontal handle (0, the base doors: all vertical, nothing drawn)."""
     handles: HandleRanges = BASE_HANDLES
+    lever: float = 0.0
+    """Probability that the handle is a lever (``handles.add_lever``, ADROIT's door) instead;
+    0 draws nothing, so the base and wide doors are what they were."""
+    heavy: float = 0.0
+    """Probability that the hinge's friction is drawn from ``heavy_friction`` instead (ADROIT's
+    door: 2 N m); 0 draws nothing."""
+    heavy_friction: tuple[float, float] = (0.6, 2.5)
 
 
 BASE_DOORS = DoorRanges()
 WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.44), plinth=(0.0, 0.14),
                         h_frac=(0.25, 0.75), edge=(0.035, 0.12), damping=(0.02, 1.5), friction=(0.0, 0.6),
                         target=(0.35, 1.05), min_handle_z=0.15, horizontal=0.25, handles=WIDE_HANDLES)
-RANGES = range_families(BASE_DOORS, WIDE_DOORS)
-"""The doors of each family."""
+RANGES = range_families(BASE_DOORS, WIDE_DOORS, lever=0.3, heavy=0.3)
+"""The doors of each family; the 'sample-wider' split's are 30 % levers, 30 % stiff hinges."""
 
 
 def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:
@@ -54,7 +61,10 @@ def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:
     body_rgba, door_rgba, handle_rgba = random_color(rng), random_color(rng), random_color(rng, 0.05, 0.5)
     vertical = not chance(rng, ranges.horizontal)
     style = draw_bar_style(rng, kind, ranges.handles)
-    if not vertical:
+    lever = chance(rng, ranges.lever)
+    if chance(rng, ranges.heavy):
+        friction = draw(rng, ranges.heavy_friction)
+    if not vertical and not lever:
         edge = max(edge, 0.15)  # a horizontal bar (half length <= 12 cm) stays on the door
 
     b = PartBuilder(name)
@@ -76,9 +86,13 @@ def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:
                    limited=LIMITED, damping=damping, frictionloss=friction, armature=0.02)
     b.geom(door, "door", "box", [WALL / 2, hw, height / 2], [0, -s * hw, z0 + height / 2], door_rgba,
            mass=2.0)
-    handle = add_handle(b, door, kind, face_x=-WALL / 2, y=-s * (width - edge),
-                        z=max(z0 + h_frac * height, ranges.min_handle_z), vertical=vertical, rng=rng, rgba=handle_rgba,
-                        ranges=ranges.handles, z_bounds=(z0, z1), style=style)
+    y, z = -s * (width - edge), max(z0 + h_frac * height, ranges.min_handle_z)
+    if lever:  # its bar points towards the hinge (+s y), as a door lever's does
+        handle = add_lever(b, door, face_x=-WALL / 2, y=y, z=z, vertical=vertical, towards=s, rng=rng,
+                           rgba=handle_rgba, z_bounds=(z0, z1))
+    else:
+        handle = add_handle(b, door, kind, face_x=-WALL / 2, y=y, z=z, vertical=vertical, rng=rng, rgba=handle_rgba,
+                            ranges=ranges.handles, z_bounds=(z0, z1), style=style)
     params = dict(width=width, height=height, depth=depth, plinth=plinth, hinge=hinge,
                   damping=damping, friction=friction, **handle)
     return ArticulatedObject(name=name, category="door", spec=b.spec, joint="hinge",

@@ -134,3 +134,50 @@ def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y
         body.add_site(name="grasp", pos=list(site_pos), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
                       size=[0.01, 0, 0], rgba=[0, 1, 0, 0.5], group=4)
     return dict(handle_type=kind, handle_vertical=vertical, handle_pos=centre.tolist(), standoff=standoff, **params)
+
+
+@dataclass(frozen=True)
+class LeverRanges:
+    """What a lever handle is drawn from (m): a hub post out of the face and a bar from its tip,
+    as ADROIT's door (a 10 cm-thick hub, its bar 10 cm in front of the panel)."""
+
+    standoff: tuple[float, float] = (0.05, 0.12)
+    """Length of the hub from the face: the bar's axis stands this far in front of it."""
+    hub_radius: tuple[float, float] = (0.02, 0.05)
+    length: tuple[float, float] = (0.12, 0.22)
+    """Length of the bar from the hub's axis to its free end."""
+    radius: tuple[float, float] = (0.010, 0.020)
+    """The bar's radius (a capsule)."""
+
+
+LEVERS = LeverRanges()
+
+
+def add_lever(b: PartBuilder, body: mujoco.MjsBody, face_x: float, y: float, z: float, vertical: bool,
+              towards: float, rng: np.random.Generator, rgba, z_bounds: tuple[float, float],
+              ranges: LeverRanges = LEVERS) -> dict:
+    """Add a lever on the face x = ``face_x`` (front towards -x): a hub at (y, z) (a vertical
+    lever's is raised so that the bar, hanging down from it, is centred at ``z``) and a bar from
+    the hub's tip, down (``vertical``) or along ``towards`` * y (the hinge's side); the ``grasp``
+    site on the bar far enough from the hub that the 3 cm-wide pads clear it. Returns the
+    handle's parameters."""
+    standoff, hub_r = draw(rng, ranges.standoff), draw(rng, ranges.hub_radius)
+    length, radius = draw(rng, ranges.length), draw(rng, ranges.radius)
+    x_bar = face_x - standoff
+    if vertical:
+        axis = np.array([0.0, 0.0, -1.0])
+        z = float(np.clip(z + length / 2, z_bounds[0] + length + 0.01, z_bounds[1] - hub_r - 0.01))
+    else:
+        axis = np.array([0.0, towards, 0.0])
+    hub = np.array([x_bar, y, z])
+    b.geom(body, "handle", "cylinder", [hub_r], rgba=rgba, fromto=[face_x, y, z, *hub])
+    b.geom(body, "handle", "capsule", [radius], rgba=rgba, fromto=[*hub, *(hub + length * axis)])
+    grip = max(0.6 * length, hub_r + PAD_HALF[1] + 0.02)  # along the bar, from the hub's axis
+    centre = hub + min(grip, length - PAD_HALF[1]) * axis
+    finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
+    site_pos = centre.copy()
+    site_pos[0] = min(x_bar, face_x - PAD_CLEARANCE)
+    body.add_site(name="grasp", pos=list(site_pos), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
+                  size=[0.01, 0, 0], rgba=[0, 1, 0, 0.5], group=4)
+    return dict(handle_type="lever", handle_vertical=vertical, handle_pos=centre.tolist(), standoff=standoff,
+                radius=radius, length=length, hub_radius=hub_r)
