@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -145,6 +147,24 @@ def test_wider_doors_have_levers_and_stiff_hinges():
         assert np.linalg.norm(to_hub - (to_hub @ hub_axis) * hub_axis) >= m.geom_size[hub, 0] + PAD_HALF[1]
     base_doors = [make_object("door", i) for i in range(40)]
     assert all(o.params["handle_type"] != "lever" and o.params["friction"] <= 0.3 for o in base_doors)
+
+
+def test_wider_low_doors_hold_their_handles_lower_and_nothing_else_changes():
+    # ADROIT's door's grasp site is 15 cm above the table: the wider-low doors draw handle heights
+    # down to 12 cm; their drawers and valves are the wider ones (the same ranges, a stream of their own).
+    from csac_arm.envs.objects.door import RANGES
+
+    low, wider = RANGES["wider-low"], RANGES["wider"]
+    assert (low.min_handle_z, low.h_frac[0]) == (0.12, 0.05) and (wider.min_handle_z, wider.h_frac[0]) == (0.15, 0.25)
+    assert replace(low, h_frac=wider.h_frac, min_handle_z=wider.min_handle_z) == wider
+    heights = {f: [] for f in ("wider", "wider-low")}
+    for f in heights:
+        for i in range(1_000_000, 1_000_120):
+            o = make_object("door", i, family=f)
+            m = o.spec.compile()
+            heights[f].append(m.site_pos[m.site("grasp").id][2])
+    assert np.mean(np.array(heights["wider-low"]) < 0.2) > 2 * np.mean(np.array(heights["wider"]) < 0.2)
+    assert make_object("drawer", 1_000_000, family="wider-low").name == "drawer-wider-low-1000000"
 
 
 def test_wide_objects_reach_past_the_base_ranges_and_keep_their_own_names():

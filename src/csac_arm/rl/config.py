@@ -32,7 +32,7 @@ POINT_OBS = ("points-gt", "points")
 VALIDATION_SEED = 50_000
 """First episode seed of validation episodes: objects freshly sampled ('sample' split, never
 a held-out test id). Models are selected on these, never on the test episodes reported."""
-TRAIN_SPLITS = ("train", "sample", "sample-wide", "sample-wider", "sample-wide-close")
+TRAIN_SPLITS = ("train", "sample", "sample-wide", "sample-wider", "sample-wide-close", "sample-wider-low")
 """Object splits a run may train on (never the held-out 'test')."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
@@ -278,7 +278,8 @@ class TrainConfig:
     'sample' (a fresh procedural instance every episode, never a held-out id),
     'sample-wide' (the same from the generator's wide ranges), 'sample-wider' (the wide
     ranges plus bars without posts, square bars and bare drawer fronts) or 'sample-wide-close'
-    (the wide ranges with half the handles 1.2-2.5 cm off their face; README "Objects")."""
+    (the wide ranges with half the handles 1.2-2.5 cm off their face) or 'sample-wider-low' (the
+    wider ones with door handles down to 12 cm above the table; README "Objects")."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
     keep_best: bool = False

@@ -12,6 +12,9 @@ An object is a pure function of (category, instance id). Splits:
       panel without carcass, as MuJoCo Playground's cabinet), again in a stream of its own
   sample-wide-close: a fresh id from the wide ranges with half the handles 1.2-2.5 cm off
       their face (``handles.CLOSE_HANDLES``), in a stream of its own
+  sample-wider-low: the wider objects with a door's handle drawn lower (ADROIT's door's grasp
+      point is 15 cm above the table; the wider doors put 4 % of theirs below 20 cm), in a
+      stream of its own; its drawers and valves are the wider ones
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ TRAIN_IDS = (0, 1, 2, 3)
 TEST_IDS = tuple(range(1000, 1020))
 SAMPLE_MIN_ID = 1_000_000
 SPLIT_FAMILY = {"train": "base", "test": "base", "sample": "base", "sample-wide": "wide", "sample-wider": "wider",
-                "sample-wide-close": "wide-close"}
+                "sample-wide-close": "wide-close", "sample-wider-low": "wider-low"}
 """Each split's range family (``FAMILIES``)."""
 SPLITS = tuple(SPLIT_FAMILY)
 

@@ -79,10 +79,11 @@ def instance_rng(category: str, instance_id: int) -> np.random.Generator:
     return np.random.default_rng([zlib.crc32(category.encode()), int(instance_id)])
 
 
-FAMILIES = ("base", "wide", "wider", "wide-close")
+FAMILIES = ("base", "wide", "wider", "wide-close", "wider-low")
 """The generator's range families: the base ranges, the wide ones (``WIDE_DOORS``...), the
 wide ones plus fronts the wide family lacks (bars without posts, square bars, bare drawer
-panels) and the wide ones with half the handles close to their face (``handles.range_families``).
+panels) and the wide ones with half the handles close to their face (``handles.range_families``);
+'wider-low' the wider ones with more handles low over the table (doors only; ADROIT's door).
 Each has a stream of its own, so that adding one changes no other."""
 
 

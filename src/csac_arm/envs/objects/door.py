@@ -43,8 +43,9 @@ BASE_DOORS = DoorRanges()
 WIDE_DOORS = DoorRanges(width=(0.28, 0.60), height=(0.32, 0.72), depth=(0.26, 0.44), plinth=(0.0, 0.14),
                         h_frac=(0.25, 0.75), edge=(0.035, 0.12), damping=(0.02, 1.5), friction=(0.0, 0.6),
                         target=(0.35, 1.05), min_handle_z=0.15, horizontal=0.25, handles=WIDE_HANDLES)
-RANGES = range_families(BASE_DOORS, WIDE_DOORS, lever=0.3, heavy=0.3)
-"""The doors of each family; the 'sample-wider' split's are 30 % levers, 30 % stiff hinges."""
+RANGES = range_families(BASE_DOORS, WIDE_DOORS, lever=0.3, heavy=0.3, low=dict(h_frac=(0.05, 0.75), min_handle_z=0.12))
+"""The doors of each family; the 'sample-wider' split's are 30 % levers, 30 % stiff hinges, the
+'sample-wider-low' split's the same with handles down to 12 cm above the table."""
 
 
 def make_door(instance_id: int, family: str = "base") -> ArticulatedObject:

@@ -64,12 +64,14 @@ def draw_bar_style(rng: np.random.Generator, kind: str, ranges: HandleRanges) ->
     return dict(square=square, posts=posts)
 
 
-def range_families(base, wide, **wider) -> dict:
+def range_families(base, wide, low: dict | None = None, **wider) -> dict:
     """The ``FAMILIES`` of an object kind's ranges (doors, drawers) from its base and wide
     ones: 'wider' the wide ones with ``WIDER_HANDLES`` and the fields ``wider`` sets (a
-    drawer's bare fronts), 'wide-close' the wide ones with ``CLOSE_HANDLES``."""
-    return {"base": base, "wide": wide, "wider": replace(wide, handles=WIDER_HANDLES, **wider),
-            "wide-close": replace(wide, handles=CLOSE_HANDLES)}
+    drawer's bare fronts), 'wide-close' the wide ones with ``CLOSE_HANDLES``, 'wider-low' the
+    wider ones with the fields ``low`` sets (none: the wider ones)."""
+    wider_ranges = replace(wide, handles=WIDER_HANDLES, **wider)
+    return {"base": base, "wide": wide, "wider": wider_ranges, "wide-close": replace(wide, handles=CLOSE_HANDLES),
+            "wider-low": replace(wider_ranges, **(low or {}))}
 
 
 def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:

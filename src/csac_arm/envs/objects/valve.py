@@ -31,7 +31,8 @@ BASE_VALVES = ValveRanges()
 WIDE_VALVES = ValveRanges(hub_h=(0.20, 0.46), wheel_radius=(0.06, 0.16), lever_radius=(0.08, 0.18),
                           tube=(0.006, 0.015), damping=(0.02, 0.8), friction=(0.05, 1.2),
                           turn=(np.pi / 3, 3 * np.pi / 4))
-RANGES = {"base": BASE_VALVES, "wide": WIDE_VALVES, "wider": WIDE_VALVES, "wide-close": WIDE_VALVES}
+RANGES = {"base": BASE_VALVES, "wide": WIDE_VALVES, "wider": WIDE_VALVES, "wide-close": WIDE_VALVES,
+          "wider-low": WIDE_VALVES}
 """The 'sample-wider' and 'sample-wide-close' valves are the wide ones (a valve has no handle on a
 front), each in a stream of its own."""
 
