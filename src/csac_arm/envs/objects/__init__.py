@@ -13,7 +13,7 @@ An object is a pure function of (category, instance id). Splits:
   sample-wide-close: a fresh id from the wide ranges with half the handles 1.2-2.5 cm off
       their face (``handles.CLOSE_HANDLES``), in a stream of its own
   sample-wider-low: the wider objects with a door's handle drawn lower (ADROIT's door's grasp
-      point is 15 cm above the table; the wider doors put 4 % of theirs below 20 cm), in a
+      point is 15 cm above the table; the wider doors put 8.5 % of theirs below 20 cm), in a
       stream of its own; its drawers and valves are the wider ones
 """
 

@@ -1,4 +1,4 @@
-"""Handles shared by doors and drawers: bar, knob and U-shaped, on a front face."""
+"""Handles on a front face: bar, knob and U-shaped (doors and drawers), and a door's lever."""
 
 from __future__ import annotations
 
