@@ -82,6 +82,18 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
     return list(quat)
 
 
+def add_grasp_site(body: mujoco.MjsBody, centre: np.ndarray, face_x: float, vertical: bool) -> None:
+    """The ``grasp`` site at the grasped section's ``centre``, approach axis into the face,
+    fingers closing across the bar. A handle closer to its face than the pads are long is
+    pinched near the pads' tips: the site (the tool's target) stands off the face by at least
+    PAD_CLEARANCE."""
+    finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
+    site_pos = centre.copy()
+    site_pos[0] = min(centre[0], face_x - PAD_CLEARANCE)
+    body.add_site(name="grasp", pos=list(site_pos), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
+                  size=[0.01, 0, 0], rgba=[0, 1, 0, 0.5], group=4)
+
+
 def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y: float,
                z: float, vertical: bool, rng: np.random.Generator, rgba, site: bool = True,
                ranges: HandleRanges = BASE_HANDLES, z_bounds: tuple[float, float] | None = None,
@@ -127,14 +139,8 @@ def add_handle(b: PartBuilder, body: mujoco.MjsBody, kind: str, face_x: float, y
         params = dict(radius=radius, length=2 * half)
         if style is not None:  # recorded where drawn: the other families' params stay as they were
             params.update(square=square, posts=posts)
-    finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
-    # A handle closer to its face than the pads are long is pinched near the pads' tips:
-    # the grasp site (the tool's target) stands off the face by PAD_CLEARANCE.
-    site_pos = centre.copy()
-    site_pos[0] = min(x_grip, face_x - PAD_CLEARANCE)
     if site:
-        body.add_site(name="grasp", pos=list(site_pos), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
-                      size=[0.01, 0, 0], rgba=[0, 1, 0, 0.5], group=4)
+        add_grasp_site(body, centre, face_x, vertical)
     return dict(handle_type=kind, handle_vertical=vertical, handle_pos=centre.tolist(), standoff=standoff, **params)
 
 
@@ -176,10 +182,6 @@ def add_lever(b: PartBuilder, body: mujoco.MjsBody, face_x: float, y: float, z: 
     b.geom(body, "handle", "capsule", [radius], rgba=rgba, fromto=[*hub, *(hub + length * axis)])
     grip = max(0.6 * length, hub_r + PAD_HALF[1] + 0.02)  # along the bar, from the hub's axis
     centre = hub + min(grip, length - PAD_HALF[1]) * axis
-    finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
-    site_pos = centre.copy()
-    site_pos[0] = min(x_bar, face_x - PAD_CLEARANCE)
-    body.add_site(name="grasp", pos=list(site_pos), quat=frame_quat(finger, np.array([1.0, 0.0, 0.0])),
-                  size=[0.01, 0, 0], rgba=[0, 1, 0, 0.5], group=4)
+    add_grasp_site(body, centre, face_x, vertical)
     return dict(handle_type="lever", handle_vertical=vertical, handle_pos=centre.tolist(), standoff=standoff,
                 radius=radius, length=length, hub_radius=hub_r)
