@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from ..common.precision import resolve_precision
+from ..envs.objects import SPLITS
 
 METHODS = ("sac", "sac-penalty", "csac")
 """The three algorithms: SAC, SAC with the energy penalty in the reward, constrained SAC."""
@@ -32,7 +33,7 @@ POINT_OBS = ("points-gt", "points")
 VALIDATION_SEED = 50_000
 """First episode seed of validation episodes: objects freshly sampled ('sample' split, never
 a held-out test id). Models are selected on these, never on the test episodes reported."""
-TRAIN_SPLITS = ("train", "sample", "sample-wide", "sample-wider", "sample-wide-close", "sample-wider-low")
+TRAIN_SPLITS = tuple(s for s in SPLITS if s != "test")
 """Object splits a run may train on (never the held-out 'test')."""
 
 PAPER_BUDGET = ((0, 0.060), (3e5, 0.055), (6e5, 0.050), (1e6, 0.045))
@@ -277,9 +278,10 @@ class TrainConfig:
     """Object split of the training env: 'train' (the 4 fixed training instances per task),
     'sample' (a fresh procedural instance every episode, never a held-out id),
     'sample-wide' (the same from the generator's wide ranges), 'sample-wider' (the wide
-    ranges plus bars without posts, square bars and bare drawer fronts) or 'sample-wide-close'
-    (the wide ranges with half the handles 1.2-2.5 cm off their face) or 'sample-wider-low' (the
-    wider ones with door handles down to 12 cm above the table; README "Objects")."""
+    ranges plus bars without posts, square bars and bare drawer fronts, door levers and stiff
+    hinges), 'sample-wide-close' (the wide ranges with half the handles 1.2-2.5 cm off their
+    face) or 'sample-wider-low' (the wider ones with door handles down to 12 cm above the
+    table); README "Objects"."""
     eval_split: str = "test"
     """Object split of the evaluation env."""
     keep_best: bool = False

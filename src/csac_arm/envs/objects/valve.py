@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .base import HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
+from .base import FAMILIES, HINGE, LIMITED, ArticulatedObject, PartBuilder, draw, object_stream, random_color
 from .handles import frame_quat
 
 VALVE_TYPES = ("wheel", "lever")
@@ -31,10 +31,9 @@ BASE_VALVES = ValveRanges()
 WIDE_VALVES = ValveRanges(hub_h=(0.20, 0.46), wheel_radius=(0.06, 0.16), lever_radius=(0.08, 0.18),
                           tube=(0.006, 0.015), damping=(0.02, 0.8), friction=(0.05, 1.2),
                           turn=(np.pi / 3, 3 * np.pi / 4))
-RANGES = {"base": BASE_VALVES, "wide": WIDE_VALVES, "wider": WIDE_VALVES, "wide-close": WIDE_VALVES,
-          "wider-low": WIDE_VALVES}
-"""The 'sample-wider' and 'sample-wide-close' valves are the wide ones (a valve has no handle on a
-front), each in a stream of its own."""
+RANGES = {f: BASE_VALVES if f == "base" else WIDE_VALVES for f in FAMILIES}
+"""Every family's valves but the base ones are the wide ones (a valve has no handle on a front),
+each family in a stream of its own."""
 
 
 def make_valve(instance_id: int, family: str = "base") -> ArticulatedObject:
