@@ -12,15 +12,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 from pathlib import Path
 
-
-def _f(x: str) -> float:
-    try:
-        return float(x)
-    except (TypeError, ValueError):
-        return math.nan
+from csac_arm.experiments.report import _f  # a CSV cell as a float, nan when empty (the report's reading)
 
 
 def evaluations(path: Path) -> list[dict]:
