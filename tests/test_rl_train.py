@@ -22,6 +22,8 @@ def test_resume_gives_the_same_numbers(tmp_path):
     assert part.train(stop_after=250)["interrupted"]  # last checkpoint: the episode end at step 200
     resumed = Trainer(tiny(steps=300), tmp_path / "part", progress=False)
     assert resumed.step == 200
+    saved = torch.load(tmp_path / "part" / "checkpoint.pt", map_location="cpu", weights_only=False)
+    assert saved["next_ckpt"] == 300  # the threshold after the saved one, so the resumed run does not save at once
     resumed.train()
     for a, b in zip(full.agent.actor.parameters(), resumed.agent.actor.parameters()):
         torch.testing.assert_close(a, b, rtol=0, atol=0)

@@ -225,8 +225,8 @@ class Trainer:
                         self._evaluate()
                         self._next_eval += cfg.eval_every
                     if self.step >= self._next_ckpt:
+                        self._next_ckpt += cfg.checkpoint_every  # before saving: a resumed run must not save again at once
                         self.save()
-                        self._next_ckpt += cfg.checkpoint_every
                     for i in ended:
                         flat[i] = self.adapt(self.envs[i].reset()[0])
             if self.eval_env is not None and (self.log.last("eval") or {}).get("step") != self.step:
