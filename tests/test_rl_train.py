@@ -212,3 +212,36 @@ def test_an_extended_run_resumes_with_its_schedule_in_the_same_env_steps(tmp_pat
         extend_run(tmp_path / "a", tmp_path / "b", 200)
     with pytest.raises(ValueError, match="must exceed"):
         extend_run(tmp_path / "a", tmp_path / "c", 100)
+
+
+def test_a_fork_from_a_snapshot_equals_the_variant_trained_from_the_start(tmp_path):
+    """snapshot_every keeps checkpoint-<step>.pt; rl.extend.fork_run resumes one under a budget
+    that changes only after it, and gives the numbers of that budget's run from step 0."""
+    import json
+    from dataclasses import replace
+
+    from csac_arm.rl.extend import fork_run
+
+    with pytest.raises(ValueError, match="multiple of checkpoint_every"):
+        tiny(snapshot_every=150)
+    base = tiny(steps=400, snapshot_every=200)
+    run = replace(base, agent=replace(base.agent, budget=((0.0, 0.2), (300.0, 0.1))))
+    Trainer(run, tmp_path / "a", progress=False).train()
+    assert sorted(p.name for p in (tmp_path / "a").glob("checkpoint-*.pt")) == ["checkpoint-200.pt", "checkpoint-400.pt"]
+    Trainer(replace(run, snapshot_every=0), tmp_path / "a", progress=False)  # not binding: resumes
+    variant = replace(base, snapshot_every=0, agent=replace(base.agent, budget=((0.0, 0.2), (300.0, 0.05))))
+    ref = Trainer(variant, tmp_path / "ref", progress=False)
+    ref.train()
+    with pytest.raises(ValueError, match="only after it"):
+        fork_run(tmp_path / "a" / "checkpoint-200.pt", tmp_path / "bad", budget=[[0, 0.2], [150, 0.05]])
+    cfg = fork_run(tmp_path / "a" / "checkpoint-200.pt", tmp_path / "b", budget=[[0, 0.2], [300, 0.05]])
+    assert cfg["agent"]["budget"] == [[0.0, 0.2], [300.0, 0.05]]
+    forked = Trainer(variant, tmp_path / "b", progress=False)
+    assert forked.step == 200
+    forked.train()
+    for a, b in zip(ref.agent.actor.parameters(), forked.agent.actor.parameters()):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    assert ref.agent.lam == forked.agent.lam
+    assert [r["ret"] for r in ref.rows] == [r["ret"] for r in forked.rows]
+    meta = json.loads((tmp_path / "b" / "config.json").read_text())["forked_from"]
+    assert meta["at_step"] == 200 and meta["budget"] == [[0.0, 0.2], [300.0, 0.1]]

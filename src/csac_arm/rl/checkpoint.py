@@ -39,6 +39,9 @@ def git_commit() -> str:
     return head + ("+dirty" if changed else "")
 
 
+NOT_BINDING = ("compile", "snapshot_every")  # speed and kept files, not results: a run resumes under other values
+
+
 def write_run_config(out: Path, cfg: TrainConfig) -> None:
     """Write ``out/config.json`` (the resolved config and the git commit); a folder that
     holds a run with another config is an error that names the fields (use another
@@ -60,7 +63,7 @@ def write_run_config(out: Path, cfg: TrainConfig) -> None:
             commits = commits + [git_commit()]
         record = dict(config=asdict(cfg), git_commit=old.get("git_commit", "unknown"),
                       **({"resumed_commits": commits} if commits else {}),
-                      **({"extended_from": old["extended_from"]} if "extended_from" in old else {}))  # rl/extend.py
+                      **{k: old[k] for k in ("extended_from", "forked_from") if k in old})  # rl/extend.py
     atomic_write_json(path, record)
 
 
@@ -69,10 +72,10 @@ def _jsonable(d: dict) -> dict:
 
 
 def _differences(saved: dict, cfg: dict, prefix: str = "") -> dict:
-    """{field: (saved, this run)} of the fields that differ, 'compile' aside (speed, not results)."""
+    """{field: (saved, this run)} of the fields that differ, those of NOT_BINDING aside."""
     out = {}
     for k in set(saved) | set(cfg):
-        if k == "compile":
+        if k in NOT_BINDING:
             continue
         a, b = saved.get(k), cfg.get(k)
         if isinstance(a, dict) and isinstance(b, dict):

@@ -304,6 +304,13 @@ class TrainConfig:
     evaluates on these instead of the procedural objects of the splits."""
     checkpoint_every: int = 5_000
     """Checkpoint at the first episode end after every this many steps."""
+    snapshot_every: int = 0
+    """Also keep the checkpoint written first after every this many steps, as
+    ``checkpoint-<step>.pt`` (and ``best-<step>.pt``, best.pt as it was then), so a variant that
+    changes the run only from some step on (a later budget, another multiplier) forks from there
+    (``scripts/fork_run.py``) instead of retraining the steps it shares. A multiple of
+    ``checkpoint_every``; with the replay buffer a state run's snapshot is ~70 MB at 200k steps.
+    0: none. It does not change the run, so a run resumes under another value."""
     save_buffer: bool = True
     """Keep the replay buffer in the checkpoint (exact resume; larger file)."""
     demos: str | None = None
@@ -369,6 +376,9 @@ class TrainConfig:
                              f">= 0, got keep_best {self.keep_best}, confirm_episodes {self.confirm_episodes}")
         if (self.bc_steps or self.critic_warmup) and not self.demos:
             raise ValueError("bc_steps and critic_warmup need a demonstration file (demos)")
+        if self.snapshot_every < 0 or (self.snapshot_every and self.snapshot_every % self.checkpoint_every):
+            raise ValueError(f"snapshot_every keeps some of the checkpoints: it needs 0 or a multiple of checkpoint_every "
+                             f"({self.checkpoint_every}), got {self.snapshot_every}")
         # Derived fields (frozen dataclass: set once, here).
         derive = {"start_steps": 0 if self.demos else 2_000, "update_after": 0 if self.demos else 1_000,
                   "deterministic_every": 4 if self.agent.cost_estimate == "deterministic" else 0}

@@ -15,6 +15,8 @@ warm start (``bc``) and evaluation (``rollout``).
 
 from __future__ import annotations
 
+import os
+import shutil
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -119,6 +121,19 @@ class Trainer:
             noise_rngs=[e.rng.bit_generator.state for e in self.envs if isinstance(e, TargetNoise)],
             config=asdict(self.cfg)))
         self.log.write_csv()
+
+    def _snapshot(self) -> None:
+        """snapshot_every: keep this checkpoint (and best.pt as it is now) under the step's name,
+        the first time the run passes a multiple (from the step, so a resumed run needs no state;
+        a crash between save() and here loses that snapshot, not the run)."""
+        every = self.cfg.snapshot_every
+        if not every or self.step // every == (self.step - self.cfg.checkpoint_every) // every:
+            return
+        for name, src in (("checkpoint", self.ckpt_path), ("best", self.out / "best.pt")):
+            if src.is_file():
+                tmp = self.out / f".{name}-{self.step}.pt.tmp"
+                shutil.copyfile(src, tmp)
+                os.replace(tmp, self.out / f"{name}-{self.step}.pt")
 
     @property
     def wall_s(self) -> float:
@@ -227,6 +242,7 @@ class Trainer:
                     if self.step >= self._next_ckpt:
                         self._next_ckpt += cfg.checkpoint_every  # before saving: a resumed run must not save again at once
                         self.save()
+                        self._snapshot()
                     for i in ended:
                         flat[i] = self.adapt(self.envs[i].reset()[0])
             if self.eval_env is not None and (self.log.last("eval") or {}).get("step") != self.step:
