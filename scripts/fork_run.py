@@ -3,7 +3,7 @@ with a longer run and/or a budget that changes only after the checkpoint, e.g. i
 final budget at 0.85x S instead of 0.88x S from the run's 120k snapshot (``snapshot_every``):
 
     .venv/bin/python scripts/fork_run.py \
-        runs/cpu-scratch-valve-feasible88-180k/turn-valve/csac-scratch/seed1/checkpoint-120006.pt \
+        runs/cpu-scratch-valve-feasible88-180k/turn-valve/csac-scratch/seed1/checkpoint-120003.pt \
         runs/NEW/turn-valve/csac-scratch/seed1 --budget '[[0, 0.06], [37500, 0.01195], [75000, 0.01105], [124500, 0.01016]]'
     csac-arm --threads 1 reproduce --config configs/NEW.json --runs runs/NEW --backend local
 

@@ -6,7 +6,7 @@ The trainer resumes a folder only under the config it was started with
 change of two fields, made here and nowhere else: ``steps``, and, for a budget schedule given
 in fractions of the run (``budget_in_fractions``), its starts rescaled to the new length so
 that theta changes at the same env steps as before (unscaled, theta would loosen again after
-the old end). The run's files are copied (checkpoint.pt, best.pt, progress.csv, tb/), not its
+the old end). The run's files are carried over (checkpoint.pt, best.pt, progress.csv, tb/), not its
 evaluations (eval.json, val.json, best_val.json, best_eval.json: they belong to the old length),
 and both saved configs are rewritten; then the same trainer call with the returned config
 resumes the new folder where the old run stopped.
@@ -31,8 +31,6 @@ from .checkpoint import save_checkpoint
 from .run_log import RunLog
 from .schedule import BudgetSchedule
 
-COPIED = ("checkpoint.pt", "best.pt", "progress.csv", "tb")
-
 
 def extended_budget(budget, old_steps: int, new_steps: int) -> list[list[float]]:
     """A fractional schedule's (start, theta) pairs for ``new_steps`` with the same starts in env steps."""
@@ -56,22 +54,31 @@ def extend_run(run: str | Path, out: str | Path, steps: int) -> dict:
         raise FileNotFoundError(f"extend_run: {run} holds no checkpoint.pt and config.json to continue")
     if out.exists():
         raise FileExistsError(f"extend_run: {out} exists; give a new folder")
-    saved = json.loads((run / "config.json").read_text())
-    config = _extend(saved["config"], steps)
     state = torch.load(run / "checkpoint.pt", map_location="cpu", weights_only=False)
+    config = _extend(state["config"], steps)
+    _write_run(run / "checkpoint.pt", out, state, config, "extended_from",
+               dict(run=str(run), steps=int(state["config"]["steps"]), at_step=int(state["step"])))
+    return config
+
+
+def _write_run(checkpoint: Path, out: Path, state: dict, config: dict, key: str, origin: dict) -> None:
+    """The new folder of extend_run and fork_run: best.pt as it was at ``checkpoint`` (a
+    snapshot's own copy), tb/ (the resumed writer drops the events after the checkpoint),
+    progress.csv from the checkpoint's rows, the checkpoint under ``config``, and config.json
+    with ``key``: ``origin``."""
+    run = checkpoint.parent
     out.mkdir(parents=True)
-    for name in COPIED:
-        src = run / name
-        if src.is_dir():
-            shutil.copytree(src, out / name)
-        elif src.is_file() and name != "checkpoint.pt":
-            shutil.copy2(src, out / name)
+    best = run / ("best.pt" if checkpoint.name == "checkpoint.pt" else checkpoint.name.replace("checkpoint-", "best-"))
+    if best.is_file():
+        shutil.copy2(best, out / "best.pt")
+    if (run / "tb").is_dir():
+        shutil.copytree(run / "tb", out / "tb")
+    RunLog(out, state["rows"]).write_csv()
     state["config"] = config
     state["agent"]["config"] = {**state["agent"]["config"], "budget": config["agent"]["budget"]}
     save_checkpoint(out / "checkpoint.pt", state)
-    atomic_write_json(out / "config.json", {**saved, "config": config, "extended_from": dict(
-        run=str(run), steps=int(saved["config"]["steps"]), at_step=int(state["step"]))})
-    return config
+    saved = json.loads((run / "config.json").read_text())
+    atomic_write_json(out / "config.json", {**saved, "config": config, key: origin})
 
 
 def _schedule(agent: dict, steps: int) -> BudgetSchedule | None:
@@ -105,7 +112,6 @@ def fork_run(checkpoint: str | Path, out: str | Path, *, steps: int | None = Non
         raise FileNotFoundError(f"fork_run: {checkpoint} is not a checkpoint beside its run's config.json")
     if out.exists():
         raise FileExistsError(f"fork_run: {out} exists; give a new folder")
-    saved = json.loads((run / "config.json").read_text())
     state = torch.load(checkpoint, map_location="cpu", weights_only=False)
     at = int(state["step"])
     old = state["config"]
@@ -115,17 +121,6 @@ def fork_run(checkpoint: str | Path, out: str | Path, *, steps: int | None = Non
         check_same_budget_until(old, config, at)
     if at >= int(config["steps"]):
         raise ValueError(f"fork_run: the checkpoint is at step {at}, the run would end at {config['steps']}")
-    out.mkdir(parents=True)
-    best = run / ("best.pt" if checkpoint.name == "checkpoint.pt" else checkpoint.name.replace("checkpoint-", "best-"))
-    if best.is_file():  # best.pt as it was at the checkpoint (the snapshot's copy), for keep_best
-        shutil.copy2(best, out / "best.pt")
-    if (run / "tb").is_dir():
-        shutil.copytree(run / "tb", out / "tb")  # the resumed writer drops the events after the checkpoint
-    RunLog(out, state["rows"]).write_csv()  # progress.csv as it was at the checkpoint
-    state["config"] = config
-    state["agent"]["config"] = {**state["agent"]["config"], "budget": config["agent"]["budget"]}
-    save_checkpoint(out / "checkpoint.pt", state)
-    atomic_write_json(out / "config.json", {**saved, "config": config, "forked_from": dict(
-        checkpoint=str(checkpoint), steps=int(old["steps"]), at_step=at,
-        budget=old["agent"].get("budget"))})
+    _write_run(checkpoint, out, state, config, "forked_from", dict(
+        checkpoint=str(checkpoint), steps=int(old["steps"]), at_step=at, budget=old["agent"].get("budget")))
     return config
