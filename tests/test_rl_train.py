@@ -214,6 +214,24 @@ def test_an_extended_run_resumes_with_its_schedule_in_the_same_env_steps(tmp_pat
         extend_run(tmp_path / "a", tmp_path / "c", 100)
 
 
+def test_an_extended_run_does_not_evaluate_or_save_again_at_its_first_episode_end(tmp_path):
+    """The final evaluation and save move both schedules past the last step: the extension's
+    next evaluation and checkpoint fall at the following multiples."""
+    from dataclasses import replace
+
+    from csac_arm.rl.extend import extend_run
+
+    cfg = tiny(steps=100, eval_every=50, eval_episodes=1, eval_split="sample")
+    Trainer(cfg, tmp_path / "a", progress=False).train()
+    saved = torch.load(tmp_path / "a" / "checkpoint.pt", map_location="cpu", weights_only=False)
+    assert (saved["next_eval"], saved["next_ckpt"]) == (150, 200)
+    extend_run(tmp_path / "a", tmp_path / "b", 200)
+    longer = Trainer(replace(cfg, steps=200), tmp_path / "b", progress=False)
+    longer.train()
+    evals = [r["step"] for r in longer.rows if r["kind"] == "eval"]  # the first run's rows included
+    assert evals[:2] == [0, 100] and min(evals[2:]) >= 150 and evals[-1] == 200, evals
+
+
 def test_a_fork_from_a_snapshot_equals_the_variant_trained_from_the_start(tmp_path):
     """snapshot_every keeps checkpoint-<step>.pt; rl.extend.fork_run resumes one under a budget
     that changes only after it, and gives the numbers of that budget's run from step 0."""

@@ -39,6 +39,13 @@ from .run_log import RunLog
 from .target_noise import TargetNoise
 
 
+def _past(threshold: int, step: int, every: int) -> int:
+    """The first of ``threshold``, ``threshold + every``, ... beyond ``step`` (unchanged if ``every`` is 0)."""
+    if every <= 0 or threshold > step:
+        return threshold
+    return threshold + ((step - threshold) // every + 1) * every
+
+
 class Trainer:
     def __init__(self, cfg: TrainConfig, out: str | Path, progress: bool = True):
         self.cfg, self.out, self.progress = cfg, Path(out), progress
@@ -247,6 +254,10 @@ class Trainer:
                         flat[i] = self.adapt(self.envs[i].reset()[0])
             if self.eval_env is not None and (self.log.last("eval") or {}).get("step") != self.step:
                 self._evaluate()  # the final evaluation, unless the last episode end just did it
+            # both schedules past the final step, so that a run extended from this checkpoint
+            # next evaluates and saves at the following multiples, not again at its first episode end
+            self._next_eval = _past(self._next_eval, self.step, cfg.eval_every)
+            self._next_ckpt = _past(self._next_ckpt, self.step, cfg.checkpoint_every)
             self.save()
         except DivergenceError as err:
             raise DivergenceError(f"{err} at step {self.step}; the last good checkpoint {self.ckpt_path} is intact") from err
