@@ -1,8 +1,9 @@
 """Time of one PointNet update (issue 11): forward + backward + Adam of the paper's encoder
 (9 -> 64 -> 128 -> 256 shared MLP with layer norm, masked max pool, 256 -> 128) on a batch
 of clouds, in float32, under bfloat16 autocast, and compiled (torch.compile, inductor)
-under bfloat16 autocast. The variants alternate in rounds so that machine noise hits all
-alike; medians per update are reported.
+under bfloat16 autocast, beside the float32 update with the pool as it was before
+2026-12-24 (amax, whose backward splits ties; ``AmaxPointNet`` below). The variants
+alternate in rounds so that machine noise hits all alike; medians per update are reported.
 
     .venv/bin/python benchmarks/pointnet_update.py [--batch 256] [--points 160] [--rounds 5] [--threads 2]
 """
@@ -20,9 +21,17 @@ from csac_arm.common.io import atomic_write_json
 from csac_arm.perception.pointnet import PointNet
 
 
-def make(batch: int, points: int, precision: str, compiled: bool):
+class AmaxPointNet(PointNet):
+    """The pool before 2026-12-24: amax (the same values and weight gradients, a slower backward)."""
+
+    def pool(self, h, points, mask=None):
+        h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
+        return self.head(torch.nan_to_num(h.amax(dim=1), neginf=0.0))
+
+
+def make(batch: int, points: int, precision: str, compiled: bool, amax: bool = False):
     torch.manual_seed(0)
-    net = PointNet(9)
+    net = (AmaxPointNet if amax else PointNet)(9)
     opt = torch.optim.Adam(net.parameters(), lr=3e-4, foreach=True)
     fwd = torch.compile(net.forward) if compiled else net.forward
     x = torch.randn(batch, points, 9)
@@ -49,7 +58,8 @@ def main() -> None:
     p.add_argument("--json", default=None)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    variants = {"fp32 eager": ("fp32", False), "bf16 eager": ("bf16", False), "bf16 compiled": ("bf16", True)}
+    variants = {"fp32 eager": ("fp32", False), "bf16 eager": ("bf16", False), "bf16 compiled": ("bf16", True),
+                "fp32 eager, amax pool (before)": ("fp32", False, True)}
     steps = {k: make(args.batch, args.points, *v) for k, v in variants.items()}
     for f in steps.values():  # warm-up (and compile)
         for _ in range(3):
@@ -66,7 +76,7 @@ def main() -> None:
     print(f"PointNet update, {args.batch} clouds x {args.points} points, {args.threads} threads "
           f"({platform.processor() or platform.machine()}):")
     for k, v in med.items():
-        print(f"  {k:14s} {v:7.2f} ms  ({base / v:.2f}x faster than fp32 eager)")
+        print(f"  {k:30s} {v:7.2f} ms  ({base / v:.2f}x faster than fp32 eager)")
     if args.json:
         atomic_write_json(args.json, dict(vars(args), ms=med))
 

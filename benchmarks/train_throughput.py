@@ -9,6 +9,13 @@ timed run, as it serves every run after the first on a machine), so the figure i
 steady rate a user sees in a long run; the compile time itself is printed too.
 
     .venv/bin/python benchmarks/train_throughput.py [--steps 3000] [--repeats 2] [--threads 2] [--json out.json]
+
+``--obs points-gt`` (or ``points``) measures an end-to-end point-cloud run instead: CSAC from
+scratch on open-drawer (no demonstrations: random actions and no updates for the first
+``--steps / 4``, then UTD 1, the PointNet trained by the critic loss), float32 eager, with
+the PointNet's pool as it is and as it was before 2026-12-24 (amax), side by side.
+
+    .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 400 --repeats 2 --threads 1
 """
 
 from __future__ import annotations
@@ -25,6 +32,9 @@ import torch
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from pointnet_update import AmaxPointNet  # noqa: E402  (this folder's: the pool before 2026-12-24)
+
+import csac_arm.rl.agent as agent_module  # noqa: E402
 from csac_arm.common.io import atomic_write_json  # noqa: E402
 from csac_arm.rl.config import AgentConfig, TrainConfig  # noqa: E402
 from csac_arm.rl.demos import write_demos  # noqa: E402
@@ -32,19 +42,27 @@ from csac_arm.rl.env_factory import make_env_for  # noqa: E402
 from csac_arm.rl.trainer import Trainer  # noqa: E402
 
 VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "bf16 compiled": dict(precision="bf16", compile=True)}
+POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
+                  "fp32 eager, amax pool (before)": dict(precision="fp32", compile=False, amax=True)}
 
 
-def run(demos: str, steps: int, agent: dict) -> float:
-    cfg = TrainConfig(task="open-drawer", steps=steps, demos=demos, eval_every=steps // 2, eval_episodes=5,
-                      checkpoint_every=10**9, save_buffer=False,
-                      agent=AgentConfig(method="csac", cost_estimate="deterministic", **agent))
+def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:
+    agent = dict(agent)
+    amax = agent.pop("amax", False)
+    scratch = {} if demos else dict(start_steps=steps // 4, update_after=steps // 4)
+    cfg = TrainConfig(task="open-drawer", obs=obs, steps=steps, demos=demos, eval_every=steps // 2,
+                      eval_episodes=5 if obs == "state" else 2, checkpoint_every=10**9, save_buffer=False,
+                      **scratch, agent=AgentConfig(method="csac", cost_estimate="deterministic", **agent))
     tmp = tempfile.mkdtemp()
+    before = agent_module.PointNet
+    agent_module.PointNet = AmaxPointNet if amax else before
     try:
         t = Trainer(cfg, tmp, progress=False)
         t0 = time.perf_counter()
         t.train()
         return steps / (time.perf_counter() - t0)
     finally:
+        agent_module.PointNet = before
         shutil.rmtree(tmp)
 
 
@@ -54,8 +72,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--obs", choices=("state", "points-gt", "points"), default="state")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
+    if args.obs != "state":
+        return points_main(args)
     tmp = tempfile.mkdtemp()
     try:
         demos = os.path.join(tmp, "demos.npz")
@@ -82,6 +103,25 @@ def main() -> None:
     if args.json:
         atomic_write_json(args.json, dict(machine=machine, steps=args.steps, repeats=args.repeats, steps_per_s=med,
                                           all=rates, warmup_s=compile_s))
+
+
+def points_main(args) -> None:
+    """``--obs points-gt|points``: an end-to-end point-cloud run, the pool now and before."""
+    rates = {k: [] for k in POINT_VARIANTS}
+    for _ in range(args.repeats):
+        for name, agent in POINT_VARIANTS.items():
+            rates[name].append(run(None, args.steps, agent, args.obs))
+    med = {k: statistics.median(v) for k, v in rates.items()}
+    base = med["fp32 eager, amax pool (before)"]
+    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {args.threads}"
+    print(f"{machine}; obs {args.obs}, {args.steps} env steps per run (updates from step {args.steps // 4}), "
+          f"medians of {args.repeats} interleaved repeats")
+    print("| path | env steps/s | vs before |\n|---|---|---|")
+    for k, v in med.items():
+        print(f"| {k} | {v:.2f} | {v / base:.2f}x |")
+    if args.json:
+        atomic_write_json(args.json, dict(machine=machine, obs=args.obs, steps=args.steps, repeats=args.repeats,
+                                          steps_per_s=med, all=rates))
 
 
 if __name__ == "__main__":

@@ -149,6 +149,29 @@ def test_pointnet_is_permutation_invariant_and_respects_mask():
         net(torch.randn(2, 160, 4))
 
 
+def test_pointnet_max_pool_gives_amax_pools_weight_gradients():
+    """The pool's max-with-indices trains exactly as amax would, ties included: duplicated
+    points (a sampler draws with replacement from a small part), masked points, an empty cloud."""
+    import copy
+
+    torch.manual_seed(0)
+    net = PointNet(in_dim=9)
+    ref = copy.deepcopy(net)
+    x = torch.randn(3, 40, 9)
+    x[:, 20:30] = x[:, 10:20]  # exact ties
+    mask = torch.rand(3, 40) > 0.2
+    mask[2] = False  # a cloud with no real point
+
+    def amax_pool(h, points, mask):
+        h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
+        return ref.head(torch.nan_to_num(h.amax(dim=1), neginf=0.0))
+
+    net(x, mask).pow(2).sum().backward()
+    amax_pool(ref.point_features(x), x, mask).pow(2).sum().backward()
+    for (name, p), q in zip(net.named_parameters(), ref.parameters()):
+        torch.testing.assert_close(p.grad, q.grad, rtol=1e-4, atol=1e-5 * float(q.grad.abs().max()), msg=name)
+
+
 def test_pointnet_centroids_are_the_masked_class_means():
     torch.manual_seed(0)
     net = PointNet(in_dim=9, centroids=True)

@@ -45,11 +45,15 @@ class PointNet(nn.Module):
     def pool(self, h: torch.Tensor, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
         """The shared MLP's per-point features (B, N, W) of ``points`` -> the feature (B,
         feature_dim). Apart from ``forward`` so that a head can also read the per-point features."""
+        # max with indices, not amax: the same weight gradients (amax splits a tie's gradient
+        # among equal points, max gives it to one; tied points have equal inputs, and ReLU's
+        # zeros pass none), and the backward is a scatter of B x W values instead of amax's
+        # passes over every point (21 % of a 256 x 160 update: BENCHMARKS.md, issue 11)
         if mask is not None:
             h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
-            h = torch.nan_to_num(h.amax(dim=1), neginf=0.0)
+            h = torch.nan_to_num(h.max(dim=1).values, neginf=0.0)
         else:
-            h = h.amax(dim=1)
+            h = h.max(dim=1).values
         out = self.head(h)
         if not self.centroids:
             return out
