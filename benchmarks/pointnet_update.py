@@ -1,9 +1,10 @@
 """Time of one PointNet update (issue 11): forward + backward + Adam of the paper's encoder
 (9 -> 64 -> 128 -> 256 shared MLP with layer norm, masked max pool, 256 -> 128) on a batch
-of clouds, in float32, under bfloat16 autocast, and compiled (torch.compile, inductor)
-under bfloat16 autocast, beside the float32 update with the pool as it was before
-2026-12-24 (amax, whose backward splits ties; ``AmaxPointNet`` below). The variants
-alternate in rounds so that machine noise hits all alike; medians per update are reported.
+of clouds, in float32, beside the float32 update as it was before 2026-12-24 (the last
+ReLU on every point, then amax: ``AmaxPointNet`` below), and on a CPU with native bfloat16
+(AMX / AVX-512 BF16) under bfloat16 autocast, eager and compiled (torch.compile, inductor).
+The variants alternate in rounds so that machine noise hits all alike; medians per update
+are reported.
 
     .venv/bin/python benchmarks/pointnet_update.py [--batch 256] [--points 160] [--rounds 5] [--threads 2]
 """
@@ -18,11 +19,16 @@ import time
 import torch
 
 from csac_arm.common.io import atomic_write_json
+from csac_arm.common.precision import cpu_has_bf16
 from csac_arm.perception.pointnet import PointNet
 
 
 class AmaxPointNet(PointNet):
-    """The pool before 2026-12-24: amax (the same values and weight gradients, a slower backward)."""
+    """The encoder's pass before 2026-12-24: the last ReLU on every point, then amax (the same
+    values and weight gradients as now, a slower backward)."""
+
+    def forward(self, points, mask=None):
+        return self.pool(self.point_features(points), points, mask)
 
     def pool(self, h, points, mask=None):
         h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
@@ -58,8 +64,9 @@ def main() -> None:
     p.add_argument("--json", default=None)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    variants = {"fp32 eager": ("fp32", False), "bf16 eager": ("bf16", False), "bf16 compiled": ("bf16", True),
-                "fp32 eager, amax pool (before)": ("fp32", False, True)}
+    variants = {"fp32 eager": ("fp32", False), "fp32 eager, amax pool (before)": ("fp32", False, True)}
+    if cpu_has_bf16():  # without native bf16 (AVX2 only) autocast is several times slower: not timed
+        variants.update({"bf16 eager": ("bf16", False), "bf16 compiled": ("bf16", True)})
     steps = {k: make(args.batch, args.points, *v) for k, v in variants.items()}
     for f in steps.values():  # warm-up (and compile)
         for _ in range(3):

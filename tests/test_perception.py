@@ -149,9 +149,10 @@ def test_pointnet_is_permutation_invariant_and_respects_mask():
         net(torch.randn(2, 160, 4))
 
 
-def test_pointnet_max_pool_gives_amax_pools_weight_gradients():
-    """The pool's max-with-indices trains exactly as amax would, ties included: duplicated
-    points (a sampler draws with replacement from a small part), masked points, an empty cloud."""
+def test_pointnet_max_pool_gives_amax_pools_values_and_weight_gradients():
+    """The pool's max-with-indices, and the last ReLU after it, give amax's values and train as
+    it would, ties included: duplicated points (a sampler draws with replacement from a small
+    part), masked points, an empty cloud."""
     import copy
 
     torch.manual_seed(0)
@@ -166,8 +167,11 @@ def test_pointnet_max_pool_gives_amax_pools_weight_gradients():
         h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
         return ref.head(torch.nan_to_num(h.amax(dim=1), neginf=0.0))
 
-    net(x, mask).pow(2).sum().backward()
-    amax_pool(ref.point_features(x), x, mask).pow(2).sum().backward()
+    out, before = net(x, mask), amax_pool(ref.point_features(x), x, mask)  # forward: the ReLU after the pool
+    torch.testing.assert_close(out, before, rtol=0, atol=0)
+    torch.testing.assert_close(net.pool(net.point_features(x), x, mask), before, rtol=0, atol=0)  # a head's path
+    out.pow(2).sum().backward()
+    before.pow(2).sum().backward()
     for (name, p), q in zip(net.named_parameters(), ref.parameters()):
         torch.testing.assert_close(p.grad, q.grad, rtol=1e-4, atol=1e-5 * float(q.grad.abs().max()), msg=name)
 

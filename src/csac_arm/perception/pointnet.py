@@ -34,26 +34,46 @@ class PointNet(nn.Module):
         """Width of the shared MLP's per-point features (``point_features``)."""
 
     def forward(self, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        return self.pool(self.point_features(points), points, mask)
+        points = self._checked(points)
+        x = points
+        if mask is not None:
+            # a masked point becomes a copy of its cloud's first real point before the MLP: a
+            # duplicate leaves the max as it is, and no pass over the (B, N, W) features masks them
+            m = mask.bool()
+            first = m.float().argmax(dim=1)  # 0 in a cloud with no real point (its feature is 0)
+            x = torch.where(m.unsqueeze(-1), points, points[torch.arange(points.shape[0], device=points.device), first]
+                            .unsqueeze(1))
+        # the shared MLP's last ReLU runs after the pool, on (B, W) instead of (B, N, W): ReLU is
+        # monotone, so max_i relu(h_i) = relu(max_i h_i), values and gradients alike
+        return self.pool(self.shared[:-1](x), points, mask, masked_points_copied=mask is not None)
 
     def point_features(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, D) points -> the shared MLP's per-point features (B, N, point_dim)."""
+        return self.shared(self._checked(points))
+
+    def _checked(self, points: torch.Tensor) -> torch.Tensor:
         if points.ndim != 3 or points.shape[-1] != self.in_dim:
             raise ValueError(f"points must be (B, N, {self.in_dim}), got {tuple(points.shape)}")
-        return self.shared(points)
+        return points
 
-    def pool(self, h: torch.Tensor, points: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """The shared MLP's per-point features (B, N, W) of ``points`` -> the feature (B,
-        feature_dim). Apart from ``forward`` so that a head can also read the per-point features."""
+    def pool(self, h: torch.Tensor, points: torch.Tensor, mask: torch.Tensor | None = None,
+             masked_points_copied: bool = False) -> torch.Tensor:
+        """The shared MLP's per-point features (B, N, W) of ``points``, after its last ReLU
+        (``point_features``) or before it, -> the feature (B, feature_dim). Apart from
+        ``forward`` so that a head can also read the per-point features. ``masked_points_copied``:
+        h's masked rows are those of real points of the same cloud (``forward``), so only a cloud
+        with none needs the mask here."""
         # max with indices, not amax: the same weight gradients (amax splits a tie's gradient
-        # among equal points, max gives it to one; tied points have equal inputs, and ReLU's
-        # zeros pass none), and the backward is a scatter of B x W values instead of amax's
-        # passes over every point (21 % of a 256 x 160 update: BENCHMARKS.md, issue 11)
+        # among equal points, max gives it to one; tied points have equal inputs), and the
+        # backward is a scatter of B x W values instead of amax's passes over every point
+        # (BENCHMARKS.md, issue 11)
+        if mask is not None and not masked_points_copied:  # masked points at -inf
+            off = torch.zeros(mask.shape, dtype=h.dtype, device=h.device).masked_fill_(~mask.bool(), float("-inf"))
+            h = h + off.unsqueeze(-1)
+        h = h.max(dim=1).values
         if mask is not None:
-            h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
-            h = torch.nan_to_num(h.max(dim=1).values, neginf=0.0)
-        else:
-            h = h.max(dim=1).values
+            h = torch.where(mask.bool().any(dim=1, keepdim=True), h, torch.zeros((), dtype=h.dtype, device=h.device))
+        h = torch.relu(h)  # the last ReLU; a second one on point_features' output changes nothing
         out = self.head(h)
         if not self.centroids:
             return out
