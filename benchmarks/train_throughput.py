@@ -11,11 +11,12 @@ steady rate a user sees in a long run; the compile time itself is printed too.
     .venv/bin/python benchmarks/train_throughput.py [--steps 3000] [--repeats 2] [--threads 2] [--json out.json]
 
 ``--obs points-gt`` (or ``points``) measures an end-to-end point-cloud run instead: CSAC from
-scratch on open-drawer (no demonstrations: random actions and no updates for the first
-``--steps / 4``, then UTD 1, the PointNet trained by the critic loss), float32 eager, with
-the PointNet's pool as it is and as it was before 2026-12-24 (amax), side by side.
+scratch on open-drawer (no demonstrations: random actions and no updates for the first 300
+steps, then UTD 1 at batch 256, the PointNet trained by the critic loss; no periodic
+evaluation), float32 eager, with the PointNet's pass as it is and as it was before
+2026-12-24 (``pointnet_update.AmaxPointNet``), side by side; the rate is the updating phase's.
 
-    .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 400 --repeats 2 --threads 1
+    .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 450 --repeats 2 --threads 1
 """
 
 from __future__ import annotations
@@ -42,17 +43,22 @@ from csac_arm.rl.env_factory import make_env_for  # noqa: E402
 from csac_arm.rl.trainer import Trainer  # noqa: E402
 
 VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "bf16 compiled": dict(precision="bf16", compile=True)}
+POINT_WARMUP = 300  # > the batch size (256): updates need that many transitions
 POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
                   "fp32 eager, amax pool (before)": dict(precision="fp32", compile=False, amax=True)}
 
 
 def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:
+    """env steps/s of one run; a point-cloud run (no demos) acts at random without updates for
+    its first POINT_WARMUP steps and has no periodic evaluation."""
     agent = dict(agent)
     amax = agent.pop("amax", False)
-    scratch = {} if demos else dict(start_steps=steps // 4, update_after=steps // 4)
-    cfg = TrainConfig(task="open-drawer", obs=obs, steps=steps, demos=demos, eval_every=steps // 2,
-                      eval_episodes=5 if obs == "state" else 2, checkpoint_every=10**9, save_buffer=False,
-                      **scratch, agent=AgentConfig(method="csac", cost_estimate="deterministic", **agent))
+    if demos:
+        kw = dict(demos=demos, eval_every=steps // 2, eval_episodes=5)
+    else:
+        kw = dict(start_steps=POINT_WARMUP, update_after=POINT_WARMUP, eval_every=0)
+    cfg = TrainConfig(task="open-drawer", obs=obs, steps=steps, checkpoint_every=10**9, save_buffer=False, **kw,
+                      agent=AgentConfig(method="csac", cost_estimate="deterministic", **agent))
     tmp = tempfile.mkdtemp()
     before = agent_module.PointNet
     agent_module.PointNet = AmaxPointNet if amax else before
@@ -106,21 +112,29 @@ def main() -> None:
 
 
 def points_main(args) -> None:
-    """``--obs points-gt|points``: an end-to-end point-cloud run, the pool now and before."""
+    """``--obs points-gt|points``: an end-to-end point-cloud run, the pool now and before. The
+    rate is that of the updating phase: (steps - POINT_WARMUP) over the run's time less that of
+    a POINT_WARMUP-step run (random actions, no updates: the same for every variant)."""
+    if args.steps <= POINT_WARMUP:
+        raise SystemExit(f"--steps must exceed the {POINT_WARMUP} warm-up steps of a point-cloud run")
+    warm_s = POINT_WARMUP / run(None, POINT_WARMUP, POINT_VARIANTS["fp32 eager"], args.obs)
     rates = {k: [] for k in POINT_VARIANTS}
     for _ in range(args.repeats):
         for name, agent in POINT_VARIANTS.items():
-            rates[name].append(run(None, args.steps, agent, args.obs))
+            total_s = args.steps / run(None, args.steps, agent, args.obs)
+            rates[name].append((args.steps - POINT_WARMUP) / (total_s - warm_s))
     med = {k: statistics.median(v) for k, v in rates.items()}
     base = med["fp32 eager, amax pool (before)"]
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {args.threads}"
-    print(f"{machine}; obs {args.obs}, {args.steps} env steps per run (updates from step {args.steps // 4}), "
-          f"medians of {args.repeats} interleaved repeats")
-    print("| path | env steps/s | vs before |\n|---|---|---|")
+    print(f"{machine}; obs {args.obs}, CSAC from scratch, UTD 1, {args.steps - POINT_WARMUP} updating env steps per "
+          f"run after {POINT_WARMUP} random ones ({POINT_WARMUP / warm_s:.1f} env steps/s), medians of "
+          f"{args.repeats} interleaved repeats")
+    print("| path | env steps/s, updating | vs before |\n|---|---|---|")
     for k, v in med.items():
         print(f"| {k} | {v:.2f} | {v / base:.2f}x |")
     if args.json:
-        atomic_write_json(args.json, dict(machine=machine, obs=args.obs, steps=args.steps, repeats=args.repeats,
+        atomic_write_json(args.json, dict(machine=machine, obs=args.obs, steps=args.steps, warmup=POINT_WARMUP,
+                                          warmup_steps_per_s=POINT_WARMUP / warm_s, repeats=args.repeats,
                                           steps_per_s=med, all=rates))
 
 
