@@ -252,6 +252,8 @@ def test_a_fork_from_a_snapshot_equals_the_variant_trained_from_the_start(tmp_pa
     ref.train()
     with pytest.raises(ValueError, match="only after it"):
         fork_run(tmp_path / "a" / "checkpoint-200.pt", tmp_path / "bad", budget=[[0, 0.2], [150, 0.05]])
+    with pytest.raises(ValueError, match="fork_run: --steps 300 must exceed the run's 400"):
+        fork_run(tmp_path / "a" / "checkpoint-200.pt", tmp_path / "bad", steps=300)
     cfg = fork_run(tmp_path / "a" / "checkpoint-200.pt", tmp_path / "b", budget=[[0, 0.2], [300, 0.05]])
     assert cfg["agent"]["budget"] == [[0.0, 0.2], [300.0, 0.05]]
     forked = Trainer(variant, tmp_path / "b", progress=False)

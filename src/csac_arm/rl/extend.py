@@ -37,10 +37,10 @@ def extended_budget(budget, old_steps: int, new_steps: int) -> list[list[float]]
     return [[float(s) * old_steps / new_steps, float(t)] for s, t in budget]
 
 
-def _extend(config: dict, steps: int) -> dict:
+def _extend(config: dict, steps: int, caller: str = "extend_run") -> dict:
     old = int(config["steps"])
     if steps <= old:
-        raise ValueError(f"extend_run: --steps {steps} must exceed the run's {old}")
+        raise ValueError(f"{caller}: --steps {steps} must exceed the run's {old}")
     agent = dict(config["agent"])
     if agent.get("budget_in_fractions") and agent.get("budget") is not None:
         agent["budget"] = extended_budget(agent["budget"], old, steps)
@@ -115,7 +115,7 @@ def fork_run(checkpoint: str | Path, out: str | Path, *, steps: int | None = Non
     state = torch.load(checkpoint, map_location="cpu", weights_only=False)
     at = int(state["step"])
     old = state["config"]
-    config = _extend(old, steps) if steps is not None and steps != int(old["steps"]) else dict(old)
+    config = _extend(old, steps, "fork_run") if steps is not None and steps != int(old["steps"]) else dict(old)
     if budget is not None:
         config = {**config, "agent": {**config["agent"], "budget": [[float(s), float(t)] for s, t in budget]}}
         check_same_budget_until(old, config, at)
