@@ -31,6 +31,8 @@ class AmaxPointNet(PointNet):
         return self.pool(self.point_features(points), points, mask)
 
     def pool(self, h, points, mask=None):
+        if mask is None:
+            return self.head(h.amax(dim=1))
         h = h.masked_fill(~mask.bool().unsqueeze(-1), float("-inf"))
         return self.head(torch.nan_to_num(h.amax(dim=1), neginf=0.0))
 
