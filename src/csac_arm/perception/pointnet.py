@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from itertools import islice
+
 import torch
 from torch import nn
 
@@ -45,7 +47,9 @@ class PointNet(nn.Module):
                             .unsqueeze(1))
         # the shared MLP's last ReLU runs after the pool, on (B, W) instead of (B, N, W): ReLU is
         # monotone, so max_i relu(h_i) = relu(max_i h_i), values and gradients alike
-        return self.pool(self.shared[:-1](x), points, mask, masked_points_copied=mask is not None)
+        for layer in islice(self.shared, len(self.shared) - 1):  # not shared[:-1]: a new Sequential per call
+            x = layer(x)
+        return self.pool(x, points, mask, masked_points_copied=mask is not None)
 
     def point_features(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, D) points -> the shared MLP's per-point features (B, N, point_dim)."""
