@@ -4,13 +4,16 @@ What it measures
     Wall-clock of one full update with the paper's sizes: observation 142, action 8,
     batch 256, 2 x 256 networks. csac_arm's CSAC update: reward and cost twin critics
     (one 4-member batched ensemble with layer norm), actor, temperature, multiplier,
-    Polyak targets. SB3's SAC update: ``SAC.train(gradient_steps=1, batch_size=256)``
-    with net_arch [256, 256] and 2 critics, its replay buffer filled with random data.
-    csac_arm's in float32 eager (the old path), under bfloat16 autocast, and bfloat16 with
-    torch.compile (AgentConfig precision='bf16', compile=True: the default of long runs on
-    a CPU with AMX/AVX-512 bf16), with fused Adam (the default) and with the foreach
-    Adam it replaced. Both on CPU with the same torch thread count, alternating in rounds so that machine
-    noise hits both alike; the median per update and the ratio are reported.
+    Polyak targets; the cost side reads the sampled action, and in a second variant mu's
+    smoothed action (cost_action 'mean', cost_smoothing 0.2: the shipped recipes').
+    SB3's SAC update: ``SAC.train(gradient_steps=1, batch_size=256)`` with net_arch
+    [256, 256] and 2 critics, its replay buffer filled with random data. csac_arm's in
+    float32 eager, float32 with torch.compile (AgentConfig compile=True: the default of
+    runs of at least 20k steps), and, on a CPU with native bfloat16 (AMX/AVX-512 BF16),
+    under bfloat16 autocast, eager and compiled, with fused Adam (the default) and with
+    the foreach Adam it replaced. Both on CPU with the same torch thread count,
+    alternating in rounds so that machine noise hits both alike; the median per update
+    and the ratio are reported.
 
 How to run
     .venv/bin/pip install "stable-baselines3>=2.3"     # the [bench] extra
@@ -29,15 +32,19 @@ import numpy as np
 import torch
 
 from csac_arm.common.io import atomic_write_json
+from csac_arm.common.precision import cpu_has_bf16
 from csac_arm.rl.agent import Agent, AgentConfig
 from csac_arm.rl.buffer import ReplayBuffer
 
 OBS, ACT, BATCH = 142, 8, 256
 
 
-def make_csac(method: str = "csac", precision: str = "fp32", compile: bool = False, adam: str = "fused"):
+def make_csac(method: str = "csac", precision: str = "fp32", compile: bool = False, adam: str = "fused",
+              cost_action: str = "sampled"):
     rng = np.random.default_rng(0)
-    agent = Agent(OBS, ACT, AgentConfig(method=method, precision=precision, compile=compile))
+    smoothing = dict(cost_smoothing=0.2) if cost_action == "mean" else {}  # the shipped recipes' pair
+    agent = Agent(OBS, ACT, AgentConfig(method=method, precision=precision, compile=compile, cost_action=cost_action,
+                                        **smoothing))
     if adam == "foreach":  # the optimiser before fused Adam, for the side-by-side ratio
         for name in ("critic_opt", "actor_opt", "alpha_opt"):
             opt = getattr(agent, name)
@@ -88,10 +95,16 @@ def main() -> int:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    fns = {"csac fp32 eager": make_csac("csac"), "csac bf16 eager": make_csac("csac", "bf16"),
-           "csac bf16 compiled, foreach adam": make_csac("csac", "bf16", True, adam="foreach"),
-           "csac bf16 compiled": make_csac("csac", "bf16", True), "sac bf16 compiled": make_csac("sac", "bf16", True),
-           "sb3 sac": make_sb3()}
+    fns = {"csac fp32 eager": make_csac("csac"),
+           "csac fp32 compiled": make_csac("csac", "fp32", True),  # the default of runs >= 20k steps
+           "csac fp32 compiled, mean cost": make_csac("csac", "fp32", True, cost_action="mean"),
+           "sac fp32 compiled": make_csac("sac", "fp32", True)}
+    if cpu_has_bf16():  # without native bf16 (AVX2 only) autocast is several times slower: not timed
+        fns |= {"csac bf16 eager": make_csac("csac", "bf16"),
+                "csac bf16 compiled, foreach adam": make_csac("csac", "bf16", True, adam="foreach"),
+                "csac bf16 compiled": make_csac("csac", "bf16", True),
+                "sac bf16 compiled": make_csac("sac", "bf16", True)}
+    fns["sb3 sac"] = make_sb3()
     for fn in fns.values():  # warm-up (and compile)
         time_it(fn, 20)
     times = {k: [] for k in fns}

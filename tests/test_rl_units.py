@@ -105,6 +105,24 @@ def test_ensemble_members_are_independent():
     assert w[1].abs().sum() > 0 and w[0].abs().sum() == 0 and w[3].abs().sum() == 0
 
 
+def test_an_action_per_member_gives_each_member_its_own_action_and_its_gradient():
+    """The one-pass form of cost_action 'mean' (reward members read a, cost members c) equals
+    the two passes it replaced, in values and in the gradient that reaches each action."""
+    torch.manual_seed(0)
+    critic = EnsembleCritic(5, 2, members=4)
+    obs = torch.randn(7, 5)
+    a, c = torch.randn(7, 2, requires_grad=True), torch.randn(7, 2, requires_grad=True)
+    q = critic(obs, torch.cat([a.expand(2, 7, 2), c.expand(2, 7, 2)]))
+    two = torch.cat([critic(obs, a)[:2], critic(obs, c)[2:]])
+    assert q.shape == (4, 7)
+    torch.testing.assert_close(q, two, rtol=1e-5, atol=1e-5)
+    ga, gc = torch.autograd.grad(q.sum(), (a, c))
+    ga2, gc2 = torch.autograd.grad(two.sum(), (a, c))
+    torch.testing.assert_close(ga, ga2, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(gc, gc2, rtol=1e-5, atol=1e-5)
+    assert gc.abs().sum() > 0 and not torch.allclose(ga, gc)
+
+
 def test_actor_log_prob_matches_change_of_variables():
     torch.manual_seed(0)
     actor = Actor(3, 2)

@@ -132,13 +132,12 @@ class Agent:
                 next_act, next_logp, next_mean = self._actor_mean_fwd(next_feat_pi)
             else:
                 next_act, next_logp = self._actor_fwd(next_feat_pi)
-            next_q = self._target_fwd(next_feat, next_act)
+            # cost_action 'mean': Q_c follows the deterministic policy mu, Q_r the sampled a'
+            next_q = self._target_fwd(next_feat, self._per_member(next_act, self._smoothed(next_mean))
+                                      if mean_cost else next_act)
             y_r = losses.reward_target(reward, b.done, next_q[: self.n_reward], next_logp, alpha, cfg.gamma)
-            y_c = None
-            if cfg.method == "csac":  # cost_action 'mean': Q_c follows the deterministic policy mu
-                next_qc = (self._target_fwd(next_feat, self._smoothed(next_mean)) if mean_cost
-                           else next_q)[self.n_reward:]
-                y_c = losses.cost_target(b.cost, b.done, next_qc, cfg.gamma)
+            y_c = (losses.cost_target(b.cost, b.done, next_q[self.n_reward:], cfg.gamma)
+                   if cfg.method == "csac" else None)
         q = self._critic_fwd(feat, b.act)
         loss_q = losses.critic_loss(q[: self.n_reward], y_r)
         loss_qc = losses.critic_loss(q[self.n_reward:], y_c) if y_c is not None else torch.zeros((), device=q.device)
@@ -152,8 +151,8 @@ class Agent:
         feat_d = feat.detach()
         act, logp, mean_act = self._actor_mean_fwd(feat_d) if mean_cost else (*self._actor_fwd(feat_d), None)
         self.critic.requires_grad_(False)  # the actor's backward needs dQ/da, not the critics' weight grads
-        q_pi = self._critic_fwd(feat_d, act)
-        qc_pi = (self._critic_fwd(feat_d, self._smoothed(mean_act)) if mean_cost else q_pi)[self.n_reward:]
+        q_pi = self._critic_fwd(feat_d, self._per_member(act, self._smoothed(mean_act)) if mean_cost else act)
+        qc_pi = q_pi[self.n_reward:]
         self.critic.requires_grad_(True)
         lam = self.lam
         loss_pi = losses.actor_loss(logp, q_pi[: self.n_reward], alpha,
@@ -182,6 +181,12 @@ class Agent:
         return dict(loss_reward_critic=loss_q.item(), loss_cost_critic=loss_qc.item(), loss_actor=loss_pi.item(),
                     loss_alpha=loss_alpha.item(), alpha=self.alpha, lam=self.lam, theta=theta, cost_estimate=jc,
                     q_reward=q[: self.n_reward].mean().item(), entropy=-logp.mean().item())
+
+    def _per_member(self, reward_act: torch.Tensor, cost_act: torch.Tensor) -> torch.Tensor:
+        """(E, B, A): the reward members' action and the cost members' (one critic pass for both)."""
+        n_cost = self.critic.members - self.n_reward
+        return torch.cat([reward_act.expand(self.n_reward, *reward_act.shape),
+                          cost_act.expand(n_cost, *cost_act.shape)])
 
     def _smoothed(self, mean_act: torch.Tensor) -> torch.Tensor:
         """mu(s) with AgentConfig.cost_smoothing's clipped noise, inside the action box."""

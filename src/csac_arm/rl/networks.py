@@ -8,6 +8,7 @@ reward critics and the twin cost critics of constrained SAC cost one forward pas
 from __future__ import annotations
 
 import math
+from itertools import islice
 
 import torch
 import torch.nn.functional as F
@@ -54,6 +55,16 @@ class SharedInputEnsembleLinear(EnsembleLinear):
         w = self.weight.permute(1, 0, 2).reshape(d_in, e * d_out)
         return (x @ w).view(x.shape[0], e, d_out).transpose(0, 1) + self.bias
 
+    def forward_split(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """The layer on [obs, act_e] where every member e reads the same obs (B, D) but its own
+        action act (E, B, A): the obs rows of the weight as one shared product, the action
+        rows as a batched one. Equal to forward(cat[obs, act_e]) per member, to rounding."""
+        e, _, d_out = self.weight.shape
+        d_obs = obs.shape[-1]
+        w_obs = self.weight[:, :d_obs].permute(1, 0, 2).reshape(d_obs, e * d_out)
+        shared = (obs @ w_obs).view(obs.shape[0], e, d_out).transpose(0, 1)
+        return torch.baddbmm(self.bias, act, self.weight[:, d_obs:]) + shared
+
 
 class EnsembleCritic(nn.Module):
     """Q-ensemble: (obs (B, D), act (B, A)) -> (E, B)."""
@@ -72,8 +83,13 @@ class EnsembleCritic(nn.Module):
         self.members = members
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        x = torch.cat([obs, act], dim=-1)
-        for layer in self.net[:-1]:
+        """Q (E, B) of one action per row (act (B, A)), or of an action per member and row
+        (act (E, B, A)): constrained SAC's reward members read a' ~ pi, its cost members mu's
+        action under cost_action 'mean', in one pass instead of two."""
+        layers = islice(self.net, len(self.net) - 1)  # not net[:-1], a new Sequential per call
+        first = next(layers)
+        x = first(torch.cat([obs, act], dim=-1)) if act.dim() == 2 else first.forward_split(obs, act)
+        for layer in layers:
             x = layer(x)
         return fp32_head(self.net[-1], x).squeeze(-1)
 
