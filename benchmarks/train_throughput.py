@@ -1,6 +1,8 @@
 """Whole-run throughput (issue 11): env steps per second of a demo-seeded CSAC state run
-with UTD 1, collection, updates and periodic evaluation included, in float32 eager (the
-old path) and in bfloat16 + torch.compile (precision 'bf16', compile True), side by side.
+with UTD 1, collection, updates and periodic evaluation included, in float32 eager, float32
+with torch.compile (the default of runs >= 20k steps) and, on a CPU with native bfloat16,
+bfloat16 + torch.compile (precision 'bf16', compile True), side by side. ``--cost-action
+mean`` runs the shipped recipes' cost side (cost_action 'mean', cost_smoothing 0.2).
 
 Each variant trains ``--steps`` env steps on open-drawer from a small demonstration file
 (made once by the scripted oracle, not timed), evaluating 5 episodes every ``--steps / 2``
@@ -37,12 +39,14 @@ from pointnet_update import AmaxPointNet  # noqa: E402  (this folder's: the pool
 
 import csac_arm.rl.agent as agent_module  # noqa: E402
 from csac_arm.common.io import atomic_write_json  # noqa: E402
-from csac_arm.rl.config import AgentConfig, TrainConfig  # noqa: E402
+from csac_arm.common.precision import cpu_has_bf16  # noqa: E402
+from csac_arm.rl.config import COST_ACTIONS, AgentConfig, TrainConfig  # noqa: E402
 from csac_arm.rl.demos import write_demos  # noqa: E402
 from csac_arm.rl.env_factory import make_env_for  # noqa: E402
 from csac_arm.rl.trainer import Trainer  # noqa: E402
 
-VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "bf16 compiled": dict(precision="bf16", compile=True)}
+VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "fp32 compiled": dict(precision="fp32", compile=True)}
+BF16_VARIANTS = {"bf16 compiled": dict(precision="bf16", compile=True)}  # timed only on a CPU with native bf16
 POINT_WARMUP = 300  # > the batch size (256): updates need that many transitions
 POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
                   "fp32 eager, amax pool (before)": dict(precision="fp32", compile=False, amax=True)}
@@ -79,6 +83,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", default=None)
     ap.add_argument("--obs", choices=("state", "points-gt", "points"), default="state")
+    ap.add_argument("--cost-action", choices=COST_ACTIONS, default="sampled",
+                    help="the state run's AgentConfig.cost_action ('mean' with cost_smoothing 0.2: the shipped recipes')")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     if args.obs != "state":
@@ -89,25 +95,30 @@ def main() -> None:
         cfg = TrainConfig(task="open-drawer")
         write_demos(demos, make_env_for(cfg, "sample"), episodes=20, noise=0.1, seed=0,
                     meta=dict(task="open-drawer", obs="state", control_mode="joint_delta", split="sample"), progress=False)
+        variants = VARIANTS | (BF16_VARIANTS if cpu_has_bf16() else {})
+        if args.cost_action == "mean":
+            variants = {k: dict(v, cost_action="mean", cost_smoothing=0.2) for k, v in variants.items()}
         compile_s = {}
-        for name, agent in VARIANTS.items():  # warm-up; with compile: compiling
+        for name, agent in variants.items():  # warm-up; with compile: compiling
             t0 = time.perf_counter()
             run(demos, 300, agent)
             compile_s[name] = time.perf_counter() - t0
-        rates = {k: [] for k in VARIANTS}
+        rates = {k: [] for k in variants}
         for _ in range(args.repeats):
-            for name, agent in VARIANTS.items():
+            for name, agent in variants.items():
                 rates[name].append(run(demos, args.steps, agent))
     finally:
         shutil.rmtree(tmp)
     med = {k: statistics.median(v) for k, v in rates.items()}
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {args.threads}"
-    print(f"{machine}; {args.steps} env steps per run, medians of {args.repeats} interleaved repeats")
+    print(f"{machine}; cost_action {args.cost_action}; {args.steps} env steps per run, medians of {args.repeats} "
+          "interleaved repeats")
     print("| path | env steps/s | vs fp32 eager | first 300-step run (s, incl. compile) |\n|---|---|---|---|")
     for k, v in med.items():
         print(f"| {k} | {v:.1f} | {v / med['fp32 eager']:.2f}x | {compile_s[k]:.1f} |")
     if args.json:
-        atomic_write_json(args.json, dict(machine=machine, steps=args.steps, repeats=args.repeats, steps_per_s=med,
+        atomic_write_json(args.json, dict(machine=machine, cost_action=args.cost_action, steps=args.steps,
+                                          repeats=args.repeats, steps_per_s=med,
                                           all=rates, warmup_s=compile_s))
 
 
