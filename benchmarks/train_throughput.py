@@ -36,6 +36,7 @@ import torch
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from pointnet_update import AmaxPointNet  # noqa: E402  (this folder's: the pool before 2026-12-24)
+from update_speed import RECIPE_COST_SIDE  # noqa: E402  (this folder's)
 
 import csac_arm.rl.agent as agent_module  # noqa: E402
 from csac_arm.common.io import atomic_write_json  # noqa: E402
@@ -97,7 +98,7 @@ def main() -> None:
                     meta=dict(task="open-drawer", obs="state", control_mode="joint_delta", split="sample"), progress=False)
         variants = VARIANTS | (BF16_VARIANTS if cpu_has_bf16() else {})
         if args.cost_action == "mean":
-            variants = {k: dict(v, cost_action="mean", cost_smoothing=0.2) for k, v in variants.items()}
+            variants = {k: dict(v, **RECIPE_COST_SIDE) for k, v in variants.items()}
         compile_s = {}
         for name, agent in variants.items():  # warm-up; with compile: compiling
             t0 = time.perf_counter()

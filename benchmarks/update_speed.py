@@ -37,14 +37,15 @@ from csac_arm.rl.agent import Agent, AgentConfig
 from csac_arm.rl.buffer import ReplayBuffer
 
 OBS, ACT, BATCH = 142, 8, 256
+RECIPE_COST_SIDE = dict(cost_action="mean", cost_smoothing=0.2)
+"""The shipped recipes' cost side (configs/*.json), for the variants that time it (also train_throughput.py)."""
 
 
 def make_csac(method: str = "csac", precision: str = "fp32", compile: bool = False, adam: str = "fused",
               cost_action: str = "sampled"):
     rng = np.random.default_rng(0)
-    smoothing = dict(cost_smoothing=0.2) if cost_action == "mean" else {}  # the shipped recipes' pair
-    agent = Agent(OBS, ACT, AgentConfig(method=method, precision=precision, compile=compile, cost_action=cost_action,
-                                        **smoothing))
+    cost = RECIPE_COST_SIDE if cost_action == "mean" else dict(cost_action=cost_action)
+    agent = Agent(OBS, ACT, AgentConfig(method=method, precision=precision, compile=compile, **cost))
     if adam == "foreach":  # the optimiser before fused Adam, for the side-by-side ratio
         for name in ("critic_opt", "actor_opt", "alpha_opt"):
             opt = getattr(agent, name)
