@@ -33,7 +33,7 @@ import torch
 import csac_arm
 from csac_arm.common.io import atomic_write_json
 from csac_arm.envs.oracle import ScriptedOracle
-from csac_arm.perception.lifting import from_world, lift, pixel_rays, to_world
+from csac_arm.perception.lifting import FrameLifter
 from csac_arm.perception.loading import load_segmenter
 from csac_arm.perception.pointnet import PointNet
 from csac_arm.perception.sampling import PartPointSampler
@@ -72,7 +72,7 @@ def run(frames, k: int, backends=("onnx",), warmup: int = 10, precision: str = "
     segs = {seg.backend: seg for seg in segs.values()}  # bf16 runs on torch whatever was asked
     samplers = {b: PartPointSampler(seed=0) for b in segs}  # each its own frame-consistency queue
     net = PointNet(9).eval()
-    rays = pixel_rays(frames[0]["k"], 144, 256)
+    lifter = FrameLifter(frames[0]["k"], 144, 256)
     times = {b: {s: [] for s in STAGES} for b in segs}
     for i, f in enumerate(frames):
         for b, seg in segs.items():  # in turn on each frame: a side-by-side ratio on a noisy machine
@@ -80,8 +80,7 @@ def run(frames, k: int, backends=("onnx",), warmup: int = 10, precision: str = "
             t0 = time.perf_counter()
             labels, unc, _ = seg(f["rgb"], f["depth"])
             t1 = time.perf_counter()
-            world = to_world(lift(f["depth"], None, rays), *f["cam"])
-            tool = from_world(world, *f["tcp"])
+            world, tool = lifter(f["depth"], *f["cam"], *f["tcp"])
             t2 = time.perf_counter()
             feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
             t3 = time.perf_counter()

@@ -7,7 +7,7 @@ import torch
 
 from csac_arm import make_env
 from csac_arm.envs.objects import PART_ID
-from csac_arm.perception.lifting import lift, pixel_rays
+from csac_arm.perception.lifting import FrameLifter, from_world, lift, pixel_rays, to_world
 from csac_arm.perception.pointnet import PointNet
 from csac_arm.perception.sampling import PartPointSampler, SamplerConfig, frame_consistency_weights
 from csac_arm.perception.segmenter import PartSegmenter, SegmenterConfig
@@ -26,6 +26,22 @@ def test_lifting_matches_hand_computed_pinhole():
         lift(np.zeros((6, 8, 1)), k)
     with pytest.raises(ValueError, match="does not match"):
         lift(np.zeros((5, 8)), k, pixel_rays(k, 6, 8))
+
+
+def test_the_fused_lifter_gives_the_world_and_tool_points_of_lift_and_the_frame_changes():
+    rng = np.random.default_rng(0)
+    k = np.array([[100.0, 0, 4.0], [0, 90.0, 3.0], [0, 0, 1.0]])
+    depth = rng.uniform(0.1, 3.0, (6, 8)).astype(np.float32)
+    cam_rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    tcp_rot, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    cam_pos, tcp_pos = rng.normal(size=3), rng.normal(size=3)
+    world, tool = FrameLifter(k, 6, 8)(depth, cam_pos, cam_rot, tcp_pos, tcp_rot)
+    expect_world = to_world(lift(depth, k), cam_pos, cam_rot)
+    np.testing.assert_allclose(world, expect_world, atol=1e-12)
+    np.testing.assert_allclose(tool, from_world(expect_world, tcp_pos, tcp_rot), atol=1e-12)
+    assert world.shape == tool.shape == (6, 8, 3)
+    with pytest.raises(ValueError, match="camera gives"):
+        FrameLifter(k, 6, 8)(depth[:5], cam_pos, cam_rot, tcp_pos, tcp_rot)
 
 
 def test_lifted_points_land_on_the_object():
@@ -436,3 +452,14 @@ def test_ship_seg_drops_the_optimiser_and_loads_as_a_segmenter(tmp_path):
     torch.save({"weights": 1}, tmp_path / "other.pt")
     with pytest.raises(ValueError, match="not a train-seg checkpoint"):
         ship_segmenter(tmp_path / "other.pt", tmp_path / "x.pt")
+
+
+def test_first_argmax_is_numpys_argmax_over_classes_ties_included():
+    from csac_arm.perception.uncertainty import first_argmax
+
+    gen = torch.Generator().manual_seed(0)
+    probs = torch.softmax(torch.randn(6, 9, 11, generator=gen), 0)
+    probs[:, 0, :3] = 1 / 6  # all tied: class 0
+    probs[2:4, 1, 1], probs[[0, 1, 4, 5], 1, 1] = 0.3, 0.1  # tied 2 and 3: class 2
+    np.testing.assert_array_equal(first_argmax(probs).numpy(), probs.numpy().argmax(axis=0))
+    assert first_argmax(probs)[1, 1] == 2 and (first_argmax(probs)[0, :3] == 0).all()

@@ -28,6 +28,17 @@ def normalised_entropy(probs: torch.Tensor, dim: int = 0, eps: float = 1e-12) ->
     return (h / math.log(c)).clamp(0.0, 1.0)
 
 
+def first_argmax(probs: torch.Tensor) -> torch.Tensor:
+    """The class index of the largest probability per pixel, (C, H, W) -> (H, W) int64, the
+    first on ties (NumPy's argmax over axis 0, in about 0.7 of its time on the camera's
+    frame: one pass per class over contiguous planes instead of a strided reduction)."""
+    best, labels = probs[0].clone(), torch.zeros(probs.shape[1:], dtype=torch.int64)
+    for c in range(1, probs.shape[0]):
+        labels.masked_fill_(probs[c] > best, c)
+        torch.maximum(best, probs[c], out=best)
+    return labels
+
+
 BACKENDS = ("onnx", "torch")
 """How the encoder and decoder run: 'onnx' (their graph exported once and run by ONNX
 Runtime: the segmentation stage 7.6 against 12.7 ms at K = 10 here, BENCHMARKS.md) or 'torch' (eager; the
@@ -55,8 +66,9 @@ def mean_probs(model: PartSegmenter, trunk: torch.Tensor, reps: list[int], keep:
         la = torch.addmm(bias.repeat(r)[:, None], masked, trunk[a].reshape(d, h * w)).reshape(r, c, h, w)
         logits.append(la.flip(-1) if flips[a] else la)  # flipping commutes with the upsampling exactly
         k0 += r
-    probs = F.softmax(model.upsample_logits(torch.cat(logits)).float(), dim=1).mean(dim=0, keepdim=True)
-    return F.interpolate(probs, size=size, mode="bilinear", align_corners=False)
+    up = model.upsample_logits(torch.cat(logits)).float()  # (K, C, h, w)
+    torch.softmax(up, dim=1, out=up)  # in place: the same values, one pass fewer over K maps
+    return F.interpolate(up.mean(dim=0, keepdim=True), size=size, mode="bilinear", align_corners=False)
 
 
 class _Trunk(torch.nn.Module):
@@ -72,7 +84,7 @@ class _Trunk(torch.nn.Module):
 
 class OnnxTrunk:
     """A segmenter's encoder and decoder exported to ONNX (in memory, about 2 s, at the
-    segmenter's first frame) and run by ONNX Runtime with the process's torch thread count.
+    segmenter's first frame) and run by ONNX Runtime on one thread.
     The session holds the weights of that moment: a segmenter whose weights change later
     (training) must use the 'torch' backend."""
 
@@ -91,9 +103,11 @@ class OnnxTrunk:
                               output_names=["trunk"], dynamic_axes={"xs": {0: "n", 2: "h", 3: "w"},
                                                                     "trunk": {0: "n", 2: "h2", 3: "w2"}})
         opts = ort.SessionOptions()
-        opts.intra_op_num_threads, opts.inter_op_num_threads = torch.get_num_threads(), 1
-        # ONNX Runtime's workers spin between calls by default: on two cores they would take
-        # the simulator's and the learner's time
+        # One thread: on this network's small convolutions a second worker that does not spin
+        # costs more to wake than it saves (4.2-4.3 against 3.6-4.0 ms a call on the 2-core
+        # EPYC, BENCHMARKS.md); spinning ones are faster (2.4 ms) but take a core between calls
+        # from the simulator and the learner, which is why spinning is off.
+        opts.intra_op_num_threads, opts.inter_op_num_threads = 1, 1
         opts.add_session_config_entry("session.intra_op.allow_spinning", "0")
         self.session = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
 
@@ -125,16 +139,30 @@ class UncertainSegmenter:
         self.gen.manual_seed(seed)
 
     def augment(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """x: (1, C, H, W) -> (n_aug, C, H, W) augmented inputs and their flip flags (n_aug,)."""
-        flips = torch.arange(self.n_aug) % 2 == 1
-        xs = x.repeat(self.n_aug, 1, 1, 1)
-        if self.jitter > 0 and self.n_aug > 1:  # brightness and contrast jitter on RGB (pass 0 is clean)
-            b = 1 + self.jitter * (2 * torch.rand(self.n_aug, 1, 1, 1, generator=self.gen) - 1)
-            c = 1 + self.jitter * (2 * torch.rand(self.n_aug, 1, 1, 1, generator=self.gen) - 1)
-            rgb = xs[1:, :3]  # pass 0 is the clean frame (its draws are made and unused: one stream)
-            mean = rgb.mean(dim=(1, 2, 3), keepdim=True)
-            xs[1:, :3] = (((rgb - mean) * c[1:] + mean) * b[1:]).clamp(0, 1)  # depth untouched
-        xs[flips] = xs[flips].flip(-1)
+        """x: (1, C, H, W) -> (n_aug, C, H, W) augmented inputs and their flip flags (n_aug,):
+        input 0 is the clean frame, every other one is flipped; inputs 1.. get brightness b
+        and contrast c jitter on RGB, ((rgb - mean) c + mean) b clamped to [0, 1] (depth untouched)."""
+        n = self.n_aug
+        flips = torch.arange(n) % 2 == 1
+        xs = torch.empty((n, *x.shape[1:]), dtype=x.dtype)
+        xs[0] = x[0]
+        if n == 1:
+            return xs, flips
+        jitter = self.jitter > 0
+        if jitter:  # one stream: input 0's draws are made and unused
+            b = 1 + self.jitter * (2 * torch.rand(n, generator=self.gen) - 1)
+            c = 1 + self.jitter * (2 * torch.rand(n, generator=self.gen) - 1)
+            mean = x[:, :3].mean(dim=(1, 2, 3))[0]  # the frame's, so every input's
+        flipped = x[0].flip(-1)  # the jitter is per pixel and its mean over the frame: it commutes with the flip
+        for a in range(1, n):
+            src = flipped if flips[a] else x[0]
+            if not jitter:
+                xs[a] = src
+                continue
+            rgb = xs[a, :3]  # written in place: about 3x fewer passes over the frame than out-of-place
+            torch.sub(src[:3], mean, out=rgb)
+            rgb.mul_(c[a]).add_(mean).mul_(b[a]).clamp_(0, 1)
+            xs[a, 3:] = src[3:]
         return xs, flips
 
     @torch.inference_mode()
@@ -160,5 +188,4 @@ class UncertainSegmenter:
         d = None if depth is None else torch.as_tensor(depth)[None]
         x = frames_to_input(torch.as_tensor(rgb)[None], d, self.model.cfg.in_channels)
         probs = self.probabilities(x)
-        p = probs.numpy()
-        return p.argmax(axis=0), normalised_entropy(probs).numpy(), p  # NumPy's argmax over the class axis is fast
+        return first_argmax(probs).numpy(), normalised_entropy(probs).numpy(), probs.numpy()

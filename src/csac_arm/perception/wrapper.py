@@ -12,7 +12,7 @@ from gymnasium import spaces
 from ..envs.base import ArmTaskEnv
 from ..envs.objects import PART_CLASSES
 from ..envs.observe import DEPTH_FAR
-from .lifting import from_world, lift, pixel_rays, to_world
+from .lifting import FrameLifter, to_world
 from .perturb import CameraPerturbation
 from .sampling import PartPointSampler, SamplerConfig
 from .uncertainty import UncertainSegmenter
@@ -79,7 +79,7 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         self._colour = perturb.episode(self._noise)
         self.last_sample: tuple[np.ndarray, np.ndarray] | None = None
         """The last observation's sampled points (M, 3) in the world frame and their classes."""
-        self._rays = pixel_rays(base.camera_intrinsics(), base.cfg.image_height, base.cfg.image_width)
+        self._lift = FrameLifter(base.camera_intrinsics(), base.cfg.image_height, base.cfg.image_width)
         n_pts, dim = self.sampler.out_shape
         keep = {k: v for k, v in env.observation_space.spaces.items() if k in PROPRIO}
         extra = {"part_present": spaces.Box(0.0, 1.0, shape=(len(sampler.parts),), dtype=np.float32)}
@@ -109,8 +109,8 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
         at the far plane) and their uncertainty (H, W; zero for true masks)."""
         base = self.env.unwrapped
         depth = obs["depth"]
-        if depth.shape != self._rays.shape[:2]:
-            raise ValueError(f"depth frame has shape {depth.shape}; the camera gives {self._rays.shape[:2]}")
+        if depth.shape != self._lift.shape:
+            raise ValueError(f"depth frame has shape {depth.shape}; the camera gives {self._lift.shape}")
         depth = self.perturb.depth(depth, DEPTH_FAR, self._noise)
         if self.seg_source == "gt":
             labels, unc = obs["seg"], np.zeros(depth.shape)
@@ -118,10 +118,9 @@ class PartPointCloudWrapper(gym.ObservationWrapper):
             labels, unc, _ = self.segmenter(self.perturb.rgb(obs["rgb"], *self._colour), depth)
         labels = self.perturb.labels(labels, len(PART_CLASSES) - 1)
         d, sc = base.data, base.scene
-        cam_pts = lift(depth, None, self._rays)
-        cam_pos, cam_rot = d.cam_xpos[sc.hand_camera], d.cam_xmat[sc.hand_camera].reshape(3, 3)
-        world = to_world(cam_pts, cam_pos, cam_rot)  # the queue lives in the world frame: the hand moves
-        tool = from_world(world, d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3))
+        # the queue lives in the world frame (the hand moves), the policy reads the tool frame
+        world, tool = self._lift(depth, d.cam_xpos[sc.hand_camera], d.cam_xmat[sc.hand_camera].reshape(3, 3),
+                                 d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3))
         labels = np.where(depth >= DEPTH_FAR, len(PART_CLASSES) - 1, labels)  # background never counts as a part
         return tool, world, labels, unc
 
