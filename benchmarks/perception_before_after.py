@@ -10,7 +10,8 @@ What it measures
     agree.
 How to run
     git worktree add /tmp/wt_old HEAD~1
-    .venv/bin/python benchmarks/perception_before_after.py --old-src /tmp/wt_old/src [--frames 80] [--threads 2] [--backend onnx|torch] [--json out.json]
+    .venv/bin/python benchmarks/perception_before_after.py --old-src /tmp/wt_old/src [--frames 80] [--threads 2] \
+        [--backend onnx|torch] [--json out.json]
 """
 
 from __future__ import annotations
@@ -113,7 +114,8 @@ def main() -> int:
         from csac_arm.common.io import atomic_write_json
 
         atomic_write_json(args.json, dict(machine=f"{platform.processor() or platform.machine()}", threads=args.threads,
-                                          backend=args.backend, old_src=args.old_src, frames=len(frames), median_ms=med, outputs=same))
+                                          backend=args.backend, old_src=args.old_src, frames=len(frames), median_ms=med,
+                                          outputs=same))
     return 0
 
 
