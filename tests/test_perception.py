@@ -463,3 +463,19 @@ def test_first_argmax_is_numpys_argmax_over_classes_ties_included():
     probs[2:4, 1, 1], probs[[0, 1, 4, 5], 1, 1] = 0.3, 0.1  # tied 2 and 3: class 2
     np.testing.assert_array_equal(first_argmax(probs).numpy(), probs.numpy().argmax(axis=0))
     assert first_argmax(probs)[1, 1] == 2 and (first_argmax(probs)[0, :3] == 0).all()
+
+
+def test_augment_keeps_input_zero_flips_odd_inputs_and_jitters_rgb_only():
+    seg = UncertainSegmenter(PartSegmenter(SegmenterConfig(in_channels=4)), k=6, n_aug=3, jitter=0.1, seed=5)
+    x = torch.rand(1, 4, 6, 8, generator=torch.Generator().manual_seed(1))
+    xs, flips = seg.augment(x)
+    assert flips.tolist() == [False, True, False]
+    torch.testing.assert_close(xs[0], x[0], rtol=0, atol=0)
+    gen = torch.Generator().manual_seed(5)  # the draws the segmenter makes: b then c, one per input
+    b = 1 + 0.1 * (2 * torch.rand(3, generator=gen) - 1)
+    c = 1 + 0.1 * (2 * torch.rand(3, generator=gen) - 1)
+    mean = x[0, :3].mean()
+    for a, src in ((1, x[0].flip(-1)), (2, x[0])):
+        torch.testing.assert_close(xs[a, :3], (((src[:3] - mean) * c[a] + mean) * b[a]).clamp(0, 1))
+        torch.testing.assert_close(xs[a, 3], src[3], rtol=0, atol=0)  # depth: flipped, never jittered
+    assert not torch.equal(xs[2, :3], x[0, :3])

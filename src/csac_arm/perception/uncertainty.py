@@ -144,7 +144,7 @@ class UncertainSegmenter:
         and contrast c jitter on RGB, ((rgb - mean) c + mean) b clamped to [0, 1] (depth untouched)."""
         n = self.n_aug
         flips = torch.arange(n) % 2 == 1
-        xs = torch.empty((n, *x.shape[1:]), dtype=x.dtype)
+        xs = torch.empty((n, *x.shape[1:]), dtype=x.dtype, device=x.device)
         xs[0] = x[0]
         if n == 1:
             return xs, flips
