@@ -25,12 +25,9 @@ import importlib  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
-import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-
-STAGES = ("segment+uncertainty", "lift", "sample", "pointnet", "total")
 
 
 def load_pipeline(src: str | None, backend: str = "onnx") -> dict:
@@ -73,7 +70,7 @@ def main() -> int:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    from perception_latency import collect_frames
+    from perception_latency import STAGES, collect_frames, time_frame
 
     frames = collect_frames(args.frames)
     torch.manual_seed(0)
@@ -86,20 +83,10 @@ def main() -> int:
     for i, f in enumerate(frames):
         out = {}
         for v, p in pipes.items():
-            t0 = time.perf_counter()
-            labels, unc, _ = p["segmenter"](f["rgb"], f["depth"])
-            t1 = time.perf_counter()
-            world, tool = lifts[v](f["depth"], *f["cam"], *f["tcp"])
-            t2 = time.perf_counter()
-            feats, present = p["sampler"].sample(tool, labels, unc, consistency_points=world)
-            t3 = time.perf_counter()
-            with torch.inference_mode():
-                p["net"](torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
-            t4 = time.perf_counter()
+            dts, out[v] = time_frame(p["segmenter"], lifts[v], p["sampler"], p["net"], f)
             if i >= 10:
-                for s, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)):
+                for s, dt in zip(STAGES, dts):
                     times[v][s].append(1000 * dt)
-            out[v] = (labels, unc, feats)
         same["labels"] &= bool(np.array_equal(out["old"][0], out["new"][0]))
         same["uncertainty_max_diff"] = max(same["uncertainty_max_diff"], float(np.abs(out["old"][1] - out["new"][1]).max()))
         same["samples_max_diff"] = max(same["samples_max_diff"], float(np.abs(out["old"][2] - out["new"][2]).max()))

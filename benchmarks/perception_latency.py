@@ -65,6 +65,22 @@ def collect_frames(n: int, seed: int = 0) -> list[dict]:
 STAGES = ("segment+uncertainty", "lift", "sample", "pointnet", "total")
 
 
+def time_frame(segmenter, lift, sampler, net, f: dict, precision: str = "fp32"):
+    """One frame through the four stages: ((seconds per stage, as STAGES), (labels, uncertainty,
+    sampled points)). ``lift(depth, cam_pos, cam_rot, tcp_pos, tcp_rot)`` -> (world, tool)."""
+    t0 = time.perf_counter()
+    labels, unc, _ = segmenter(f["rgb"], f["depth"])
+    t1 = time.perf_counter()
+    world, tool = lift(f["depth"], *f["cam"], *f["tcp"])
+    t2 = time.perf_counter()
+    feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
+    t3 = time.perf_counter()
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
+        net(torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
+    t4 = time.perf_counter()
+    return (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0), (labels, unc, feats)
+
+
 def run(frames, k: int, backends=("onnx",), warmup: int = 10, precision: str = "fp32") -> dict[str, dict]:
     """Per backend, the per-stage times (ms) of each frame after the warm-up."""
     model = load_segmenter()
@@ -76,19 +92,9 @@ def run(frames, k: int, backends=("onnx",), warmup: int = 10, precision: str = "
     times = {b: {s: [] for s in STAGES} for b in segs}
     for i, f in enumerate(frames):
         for b, seg in segs.items():  # in turn on each frame: a side-by-side ratio on a noisy machine
-            sampler = samplers[b]
-            t0 = time.perf_counter()
-            labels, unc, _ = seg(f["rgb"], f["depth"])
-            t1 = time.perf_counter()
-            world, tool = lifter(f["depth"], *f["cam"], *f["tcp"])
-            t2 = time.perf_counter()
-            feats, present = sampler.sample(tool, labels, unc, consistency_points=world)
-            t3 = time.perf_counter()
-            with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16"):
-                net(torch.from_numpy(feats)[None], torch.from_numpy(np.repeat(present, 32))[None])
-            t4 = time.perf_counter()
+            dts, _ = time_frame(seg, lifter, samplers[b], net, f, precision)
             if i >= warmup:
-                for s, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0)):
+                for s, dt in zip(STAGES, dts):
                     times[b][s].append(1000 * dt)
     return times
 
