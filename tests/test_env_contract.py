@@ -177,4 +177,36 @@ def test_state_observation_versions(env_id):
     o1, _ = old.reset(seed=3)
     assert sorted(o1) == ["gripper", "qpos", "task", "tcp_pose"] and o1["task"].shape == (16,)
     with pytest.raises(ValueError, match="obs_version"):
-        gym.make(env_id, obs_version=3)
+        gym.make(env_id, obs_version=4)
+    new = gym.make(env_id, obs_version=3).unwrapped
+    o3, _ = new.reset(seed=3)
+    np.testing.assert_allclose(o3["task"][:19], obs_start(env_id, 3)["task"], atol=1e-6)
+    assert o3["task"].shape == (21,) and new.observation_space.contains(o3)
+    for _ in range(3):  # the depths are the episode's start's: rigid with the part
+        o, *_ = new.step(new.action_space.sample())
+        np.testing.assert_array_equal(o["task"][19:], o3["task"][19:])
+
+
+def obs_start(env_id, seed):
+    obs, _ = gym.make(env_id).unwrapped.reset(seed=seed)
+    return obs
+
+
+@pytest.mark.parametrize("task", ["open-drawer", "open-door"])
+def test_grasp_depths_find_the_bar_and_the_face_behind_the_grasp_point(task):
+    """Version 3's depths against the generator's own numbers: the site stands
+    max(standoff, PAD_CLEARANCE) off the face, the bar's near surface standoff + radius."""
+    from csac_arm.envs import make_env
+    from csac_arm.envs.objects.handles import PAD_CLEARANCE
+
+    env = make_env(task, obs_mode="state", split="sample-wide", obs_version=3)
+    checked, close = 0, 0
+    for seed in range(16):
+        obs, _ = env.reset(seed=seed)
+        p = env.unwrapped.scene.obj.params
+        if p["handle_type"] not in ("bar", "u"):
+            continue
+        site_off = max(p["standoff"], PAD_CLEARANCE)
+        np.testing.assert_allclose(obs["task"][19:], [site_off - p["standoff"] - p["radius"], site_off], atol=1e-4)
+        checked, close = checked + 1, close + (p["standoff"] + p["radius"] < PAD_CLEARANCE)
+    assert checked >= 6 and close >= 2  # both sides of the clearance rule were seen

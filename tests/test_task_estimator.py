@@ -269,3 +269,10 @@ def test_with_teacher_keeps_the_estimator_and_checks_the_teacher(tmp_path):
     assert not np.allclose(old.teacher.act(x.numpy()[0], deterministic=True), new.teacher.act(x.numpy()[0], deterministic=True))
     with pytest.raises(ValueError, match="reads 'open-door'"):
         with_teacher(camera, POLICIES_DIR / "open-door.pt", tmp_path / "bad.pt")
+
+
+def test_a_version_3_teacher_has_no_camera_route_and_says_why():
+    est = np.zeros(ESTIMATE_DIM, np.float32)
+    est[3], est[7] = 1.0, 1.0
+    with pytest.raises(ValueError, match="grasp depths"):
+        task_state_from_estimate(est, np.array([0, 0, 0, 1, 0, 0, 0], np.float32), 3)

@@ -7,6 +7,7 @@ ids, the grid's and the CLI's choices, report and demo order) is derived from it
 import functools
 
 from .base import CONTROL_MODES, OBS_MODES, OBS_VERSION, ArmTaskEnv
+from .observe import OBS_VERSIONS, TASK_STATE_DIM
 from .open_door import OpenDoorEnv
 from .open_drawer import OpenDrawerEnv
 from .turn_valve import TurnValveEnv
@@ -42,5 +43,6 @@ def register_envs() -> None:
                          disable_env_checker=True)
 
 
-__all__ = ["ArmTaskEnv", "CONTROL_MODES", "ENV_IDS", "OBS_MODES", "OBS_VERSION", "OpenDoorEnv", "OpenDrawerEnv", "TASKS",
-           "TASK_NAMES", "TurnValveEnv", "make_env", "register_envs", "state_observation_space"]
+__all__ = ["ArmTaskEnv", "CONTROL_MODES", "ENV_IDS", "OBS_MODES", "OBS_VERSION", "OBS_VERSIONS", "OpenDoorEnv",
+           "OpenDrawerEnv", "TASKS", "TASK_NAMES", "TASK_STATE_DIM", "TurnValveEnv", "make_env", "register_envs",
+           "state_observation_space"]

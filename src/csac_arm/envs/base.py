@@ -38,8 +38,8 @@ from ..common.config import RewardScales, TaskConfig
 from . import kinematics, robot
 from .camera import PartCamera
 from .objects import SPLIT_FAMILY, SPLITS, ArticulatedObject, draw_instance, make_object
-from .observe import OBS_MODES, OBS_VERSION, ObservationMixin
-from .scene import Scene, compile_scene
+from .observe import OBS_MODES, OBS_VERSION, OBS_VERSIONS, ObservationMixin
+from .scene import Scene, compile_scene, grasp_depths
 
 REWARD_VERSION = 2
 """The form of the reward (1: Eq. 34 as first built; 2: r_align on clipped progress and the
@@ -79,8 +79,8 @@ class ArmTaskEnv(ObservationMixin, gym.Env):
             config = TaskConfig(reward=self.default_reward, energy_beta=self.default_energy_beta)
         if not isinstance(config, TaskConfig):
             raise ValueError(f"config must be a TaskConfig, got {type(config).__name__}")
-        if obs_version not in (1, OBS_VERSION):
-            raise ValueError(f"unknown obs_version {obs_version!r}; known: 1, {OBS_VERSION}")
+        if obs_version not in OBS_VERSIONS:
+            raise ValueError(f"unknown obs_version {obs_version!r}; known: {', '.join(map(str, OBS_VERSIONS))}")
         if objects is not None and not objects:
             raise ValueError("objects, when given, must be a non-empty list of ArticulatedObject")
         self.obs_mode, self.control_mode, self.split = obs_mode, control_mode, split
@@ -162,6 +162,7 @@ class ArmTaskEnv(ObservationMixin, gym.Env):
         self._warnings = int(d.warning.number.sum())
         self._steps = 0
         self._progress = self._compute_progress()
+        self._grasp_depths = np.array(grasp_depths(sc, d))  # rigid with the part: once per episode
         self._needs_reset = False
         self._last_obs = self._observe()
         return self._last_obs, {"object": obj.name, "pose": (float(x), float(y), float(yaw)), "q0": float(q0)}

@@ -18,9 +18,13 @@ from .camera import PartCamera, cheap_gl
 from .objects import PART_CLASSES
 
 OBS_VERSION = 2
-"""The observation's content (1: qpos, gripper, tcp_pose and the 16-number task state;
-2: also qvel, the servo targets' lead over qpos, and the target relative to the tool).
-A run's saved config records it, so that a policy is always shown what it was trained on."""
+"""The default observation content (1: qpos, gripper, tcp_pose and the 16-number task state;
+2: also qvel, the servo targets' lead over qpos, and the target relative to the tool;
+3: also the grasp depths, ``scene.grasp_depths``). A run's saved config records it, so that
+a policy is always shown what it was trained on; the shipped policies read version 2."""
+OBS_VERSIONS = (1, 2, 3)
+TASK_STATE_DIM = {1: 16, 2: 19, 3: 21}
+"""Length of the 'task' entry per observation version."""
 OBS_MODES = ("proprio", "state", "rgbd")
 DEPTH_FAR = 10.0  # depth beyond this (background) is clipped (m)
 _RENDER_CACHE = 4  # GL renderers kept per env (each holds a context: ~100 ms to make)
@@ -45,7 +49,7 @@ class ObservationMixin:
             lead = np.float32(self.cfg.max_target_lead)
             obs["target_lead"] = spaces.Box(-lead, lead, shape=(7,), dtype=np.float32)
         if self.obs_mode == "state":
-            obs["task"] = spaces.Box(-20.0, 20.0, shape=(16 if self.obs_version == 1 else 19,), dtype=np.float32)
+            obs["task"] = spaces.Box(-20.0, 20.0, shape=(TASK_STATE_DIM[self.obs_version],), dtype=np.float32)
         if self.obs_mode == "rgbd":
             h, w = self.cfg.image_height, self.cfg.image_width
             obs["rgb"] = spaces.Box(0, 255, shape=(h, w, 3), dtype=np.uint8)
@@ -87,9 +91,14 @@ class ObservationMixin:
 
     def task_state(self, obs_version: int | None = None) -> np.ndarray:
         """Privileged task state: target point (3), target part quat (4), joint axis (3),
-        joint anchor (3), joint position q (1), progress (1), goal q (1) (16, obs version 1)
-        and, from version 2, the target point relative to the tool centre point (3): the
-        vector a reaching policy must drive to zero, given rather than left to be learned."""
+        joint anchor (3), joint position q (1), progress (1), goal q (1) (16, obs version 1);
+        from version 2, the target point relative to the tool centre point (3): the vector a
+        reaching policy must drive to zero, given rather than left to be learned; from version
+        3, the grasp depths at the episode's start (2: the handle's near surface and the face
+        behind it along the approach axis, ``scene.grasp_depths``). Version 2's target point
+        for a bar close to its face stands 4.5 cm off the face whatever the bar's standoff, so
+        a state policy could not tell where the bar is along its approach (close bars are
+        where the learned drawers fail: results/cpu-rlpd-wide-close/README.md)."""
         sc, d = self.scene, self.data
         quat = np.empty(4)
         if sc.grasp_site >= 0:
@@ -100,8 +109,11 @@ class ObservationMixin:
         q = float(d.qpos[sc.obj_qpos])
         p = self.target_point()
         parts = [p, quat, d.xaxis[sc.obj_joint], d.xanchor[sc.obj_joint], [q, self._compute_progress(), self._q_goal]]
-        if (self.obs_version if obs_version is None else obs_version) >= 2:
+        v = self.obs_version if obs_version is None else obs_version
+        if v >= 2:
             parts.append(p - d.site_xpos[sc.tcp_site])
+        if v >= 3:
+            parts.append(self._grasp_depths)
         return np.concatenate(parts)
 
     def _cache_renderer(self, key, renderer) -> None:

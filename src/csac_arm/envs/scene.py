@@ -92,6 +92,7 @@ class Scene:
     target_geoms: np.ndarray  # geoms of the target part class on the moving subtree
     pad_geoms: np.ndarray  # (2,) left and right pad
     hinge: bool  # True: revolute joint, False: prismatic
+    face_geoms: np.ndarray  # the object's colliding geoms outside the target part class (``face_standoff``)
 
 
 def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
@@ -129,6 +130,14 @@ def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
         raise ValueError(f"object {obj.name!r}: the operated joint {obj.joint!r} moves no geom, so there is no "
                          f"part to reach; label the moving part's geoms {obj.target_part!r} in the part map")
     grasp = name(S, OBJECT_PREFIX + obj.grasp_site) if obj.grasp_site else -1
+    root = name(B, OBJECT_PREFIX + "root")
+    in_object = {root}
+    for b in range(model.nbody):
+        if int(model.body_parentid[b]) in in_object:
+            in_object.add(b)
+    collides = (model.geom_contype | model.geom_conaffinity) != 0
+    face = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in in_object and geom_part[g] != target_cls
+            and collides[g]]
     return Scene(
         obj=obj, model=model,
         arm_qpos=np.array([model.jnt_qposadr[j] for j in arm_j]),
@@ -143,4 +152,46 @@ def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
         moving_body=moving, grasp_site=grasp, geom_part=geom_part, target_geoms=np.array(target),
         pad_geoms=np.array([name(G, "robot/left_pad"), name(G, "robot/right_pad")]),
         hinge=int(model.jnt_type[obj_joint]) == mujoco.mjtJoint.mjJNT_HINGE,
+        face_geoms=np.array(face, dtype=np.int64),
     )
+
+
+MAX_DEPTH = 0.15
+"""``grasp_depths``' face depth when nothing is in the way within this distance (m) of the
+grasp point: beyond the fingers' reach past it, so no face to meet."""
+_RAY_BACK = 0.10  # m: the rays start this far out along the approach axis, clear of the handle
+
+
+def _ray_to(scene: Scene, data: mujoco.MjData, geoms, pnt: np.ndarray, vec: np.ndarray) -> float:
+    """Distance along the unit ray (pnt, vec) to the nearest of ``geoms``; inf if none is hit."""
+    m, d, best = scene.model, data, np.inf
+    for g in geoms:
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
+            dist = mujoco.mj_rayMesh(m, d, int(g), pnt, vec)
+        elif m.geom_type[g] in (mujoco.mjtGeom.mjGEOM_HFIELD, mujoco.mjtGeom.mjGEOM_SDF):
+            continue  # on none of the generated or foreign objects' parts
+        else:
+            dist = mujoco.mju_rayGeom(d.geom_xpos[g], d.geom_xmat[g], m.geom_size[g], pnt, vec, int(m.geom_type[g]))
+        if 0.0 <= dist < best:
+            best = dist
+    return float(best)
+
+
+def grasp_depths(scene: Scene, data: mujoco.MjData) -> tuple[float, float]:
+    """Where the grasped section and the object behind it lie along the grasp frame's
+    approach axis (its z, the tool's way in), measured from the grasp point (m):
+    (handle depth, face depth). The handle depth is that of the target part's near surface:
+    about minus its radius where the site sits in the bar, positive where the site stands
+    off a bar closer to its face than the pads are long (``handles.add_grasp_site``). The
+    face depth is that of the nearest other colliding geom of the object: how deep the
+    fingers may reach before they meet the face (``MAX_DEPTH`` if beyond it). Both come from
+    rays cast from ``_RAY_BACK`` out along the axis, so any object with a grasp site has
+    them, a foreign one too. Without a grasp site (no approach axis): (0, ``MAX_DEPTH``)."""
+    if scene.grasp_site < 0:
+        return 0.0, MAX_DEPTH
+    d = data
+    vec = d.site_xmat[scene.grasp_site].reshape(3, 3)[:, 2].astype(np.float64)
+    start = d.site_xpos[scene.grasp_site] - _RAY_BACK * vec
+    handle = _ray_to(scene, d, scene.target_geoms, start, vec) - _RAY_BACK
+    face = _ray_to(scene, d, scene.face_geoms, start, vec) - _RAY_BACK
+    return (0.0 if not np.isfinite(handle) else handle), float(min(face, MAX_DEPTH))

@@ -36,6 +36,18 @@ ESTIMATE_FIELDS = (("target", 3), ("grasp_x", 3), ("grasp_y", 3), ("axis", 3), (
 grasp frame's rotation, the joint axis, the joint anchor, then the joint position, the
 progress and the goal position (18 numbers)."""
 ESTIMATE_DIM = sum(n for _, n in ESTIMATE_FIELDS)
+ESTIMATED_VERSIONS = (1, 2)
+"""Observation versions whose task state the estimate maps to. Version 3's grasp depths are
+not estimated (yet): its state policies have no camera route."""
+
+
+def check_estimable(obs_version: int) -> None:
+    """A clear error for a teacher whose task state the estimator cannot give."""
+    if obs_version not in ESTIMATED_VERSIONS:
+        raise ValueError(f"the camera's task-state estimator gives observation versions "
+                         f"{', '.join(map(str, ESTIMATED_VERSIONS))}; a teacher of version {obs_version} also reads "
+                         f"the grasp depths, which it does not estimate: distil a version-2 teacher, or predict "
+                         f"'action'")
 _OFFSET_FROM_CENTROID = (slice(0, 3), slice(12, 15))  # target and anchor: centroid + learned offset
 VOTE_SCALE = 0.1
 """Metres per unit of a vote's predicted offset (a point of a bar is up to ~10 cm from its centre)."""
@@ -62,6 +74,7 @@ def true_estimate_target(base) -> np.ndarray:
 def task_state_from_estimate(est: np.ndarray, tcp_pose: np.ndarray, obs_version: int = 2) -> np.ndarray:
     """An estimate (18,) in the tool frame and the tool's pose (7,: position, quaternion) ->
     the teacher's task state (16 or 19,) in the world frame, as ``task_state`` lays it out."""
+    check_estimable(obs_version)
     t, rot = np.asarray(tcp_pose[:3], np.float64), quat_to_mat(tcp_pose[3:7])
     est = np.asarray(est, np.float64)
     x = est[3:6] / max(np.linalg.norm(est[3:6]), 1e-8)  # Gram-Schmidt: the nearest rotation's frame
@@ -114,6 +127,7 @@ def _unit_t(v: torch.Tensor) -> torch.Tensor:
 def task_state_from_estimate_t(est: torch.Tensor, tcp_pose: torch.Tensor, obs_version: int = 2) -> torch.Tensor:
     """``task_state_from_estimate`` on batches of tensors (B, 18), (B, 7) -> (B, 16 or 19),
     in operations an ONNX graph holds (the deployed estimated-state policy's)."""
+    check_estimable(obs_version)
     t, rot = tcp_pose[:, :3], _quat_to_mat_t(tcp_pose[:, 3:7])
     apply = lambda v: torch.einsum("bij,bj->bi", rot, v)  # noqa: E731
     x = _unit_t(est[:, 3:6])

@@ -212,9 +212,11 @@ class TrainConfig:
     (learned segmenter with uncertainty); '-frozen' variants feed the pretrained PointNet
     feature instead of the points (the replay stores 128 numbers, not the cloud)."""
     obs_version: int = 2
-    """The env's observation content (``envs.OBS_VERSION``): 2 adds qvel, the servo
-    targets' lead and the tool-to-target vector to version 1's. Runs saved before the field
-    existed read as 1, so that their policies are shown what they were trained on."""
+    """The env's observation content (``envs.OBS_VERSIONS``): 2 adds qvel, the servo
+    targets' lead and the tool-to-target vector to version 1's; 3 adds the grasp depths
+    (``envs.scene.grasp_depths``; state policies only: the camera's estimator does not give
+    them). Runs saved before the field existed read as 1, so that their policies are shown
+    what they were trained on."""
     sampler: str = "fcua"
     """Point observations: the part point sampler, a name of ``perception.sampling.
     SAMPLER_VARIANTS`` (the paper's 'fcua', its two ablations, 'random', 'fps', 'uniform')."""

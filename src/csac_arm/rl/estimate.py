@@ -25,7 +25,13 @@ from ..common.io import atomic_write_csv, atomic_write_json
 from ..common.seeding import seed_everything
 from ..envs import state_observation_space
 from ..envs.objects import PART_ID
-from ..perception.task_estimator import TaskStateEstimator, estimate_loss, task_state_from_estimate, true_estimate_target
+from ..perception.task_estimator import (
+    TaskStateEstimator,
+    check_estimable,
+    estimate_loss,
+    task_state_from_estimate,
+    true_estimate_target,
+)
 from .buffer import ObsAdapter
 from .checkpoint import agent_from_state, git_commit, save_checkpoint
 from .config import VALIDATION_SEED, train_config_from_dict
@@ -53,6 +59,7 @@ class EstimatedStatePolicy:
     def __init__(self, teacher, teacher_cfg, estimator: TaskStateEstimator, adapt: ObsAdapter | None = None):
         self.teacher, self.estimator, self.adapt = teacher, estimator, adapt
         self.version = teacher_cfg.obs_version
+        check_estimable(self.version)
         space = state_observation_space(teacher_cfg.task, self.version)
         self.teacher_adapt = ObsAdapter(space)
         self.last_estimate: np.ndarray | None = None
@@ -87,6 +94,7 @@ class EstimatedTaskObservation(gym.ObservationWrapper):
 
     def __init__(self, env, estimator: TaskStateEstimator, task: str, obs_version: int):
         super().__init__(env)
+        check_estimable(obs_version)
         self.estimator, self.version = estimator.eval(), obs_version
         self.camera_adapt = ObsAdapter(env.observation_space)
         self.observation_space = state_observation_space(task, obs_version)
@@ -224,6 +232,7 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher, teacher_prov = load_teacher(cfg.teacher)
+    check_estimable(teacher_cfg.obs_version)  # before any episode is collected
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     sc = cfg.student_config(teacher_cfg)
