@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..envs import CONTROL_MODES, TASK_NAMES
+from ..envs import CONTROL_MODES, OBS_VERSION, OBS_VERSIONS, TASK_NAMES
 from ..envs.objects import SPLITS
 from ..rl.config import COST_ESTIMATES, METHODS, OBS_KINDS, TRAIN_SPLITS
 from .camera import add_camera_commands
@@ -65,8 +65,8 @@ def cmd_train(args) -> int:
                         lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate,
                         **({} if args.precision is None else {"precision": args.precision}),
                         compile={"auto": None, "on": True, "off": False}[args.compile])
-    cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, steps=args.steps, seed=args.seed,
-                      eval_every=args.eval_every, eval_episodes=args.eval_episodes,
+    cfg = TrainConfig(task=args.task, obs=args.obs, obs_version=args.obs_version, control_mode=args.control_mode,
+                      steps=args.steps, seed=args.seed, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
                       checkpoint_every=args.checkpoint_every, demos=args.demos, bc_steps=args.bc_steps,
                       critic_warmup=args.critic_warmup, init_policy=args.init_policy, train_split=args.train_split,
                       num_envs=args.num_envs, objects=tuple(args.object or ()),
@@ -89,7 +89,8 @@ def cmd_demos(args) -> int:
     from ..rl.demos import write_demos
     from ..rl.env_factory import make_env_for
 
-    cfg = TrainConfig(task=args.task, obs=args.obs, control_mode=args.control_mode, seed=args.seed)
+    cfg = TrainConfig(task=args.task, obs=args.obs, obs_version=args.obs_version, control_mode=args.control_mode,
+                      seed=args.seed)
     out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
     demos = write_demos(out, make_env_for(cfg, args.split), args.episodes, noise=args.noise, seed=args.seed,
                         meta=dict(task=args.task, obs=args.obs, control_mode=args.control_mode, split=args.split))
@@ -206,6 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", default="open-door", help="open-door, open-drawer, turn-valve (or a Gymnasium id)")
     p.add_argument("--method", default="csac", choices=METHODS)
     p.add_argument("--obs", default="state", choices=OBS_KINDS)
+    p.add_argument("--obs-version", type=int, default=OBS_VERSION, choices=OBS_VERSIONS,
+                   help="observation content (README 'The tasks'; 3 adds the grasp depths, state policies only)")
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--seed", type=int, default=0)
@@ -297,6 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--split", default="train", choices=list(TRAIN_SPLITS),
                    help="objects: the 4 training instances, or a fresh sampled instance per episode")
     p.add_argument("--obs", default="state", choices=[k for k in OBS_KINDS if k == "state" or k.endswith("-frozen")])
+    p.add_argument("--obs-version", type=int, default=OBS_VERSION, choices=OBS_VERSIONS,
+                   help="observation content (README 'The tasks'; 3 adds the grasp depths, state policies only)")
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None)
