@@ -9,21 +9,27 @@ import torch
 
 from csac_arm.envs import make_env
 from csac_arm.envs.objects import PART_CLASSES, PART_ID
-from csac_arm.perception.task_estimator import ESTIMATE_DIM, TaskStateEstimator, task_state_from_estimate, true_estimate_target
+from csac_arm.perception.task_estimator import (
+    ESTIMATE_DIM,
+    TaskStateEstimator,
+    estimate_dim,
+    task_state_from_estimate,
+    true_estimate_target,
+)
 from csac_arm.rl.distill import DistillConfig, run_distill
 from csac_arm.rl.export import POLICIES_DIR
 
 
 @pytest.mark.parametrize("task", ["open-door", "open-drawer", "turn-valve"])
-@pytest.mark.parametrize("version", [1, 2])
+@pytest.mark.parametrize("version", [1, 2, 3])
 def test_true_estimate_maps_back_to_the_task_state(task, version):
     env = make_env(task, obs_mode="state", obs_version=version)
     obs, _ = env.reset(seed=3)
     rng = np.random.default_rng(1)
     for _ in range(6):
         obs, *_ = env.step(rng.uniform(-1, 1, 8))
-    est = true_estimate_target(env.unwrapped)
-    assert est.shape == (ESTIMATE_DIM,)
+    est = true_estimate_target(env.unwrapped, version)
+    assert est.shape == (estimate_dim(version),)
     got = task_state_from_estimate(est, obs["tcp_pose"], version)
     np.testing.assert_allclose(got, obs["task"], atol=2e-5)
 
@@ -271,8 +277,52 @@ def test_with_teacher_keeps_the_estimator_and_checks_the_teacher(tmp_path):
         with_teacher(camera, POLICIES_DIR / "open-door.pt", tmp_path / "bad.pt")
 
 
-def test_a_version_3_teacher_has_no_camera_route_and_says_why():
+def test_an_estimate_must_hold_what_its_teachers_version_reads():
     est = np.zeros(ESTIMATE_DIM, np.float32)
     est[3], est[7] = 1.0, 1.0
     with pytest.raises(ValueError, match="grasp depths"):
         task_state_from_estimate(est, np.array([0, 0, 0, 1, 0, 0, 0], np.float32), 3)
+    c = len(PART_CLASSES)
+    wide = TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=PART_ID["handle"], out_dim=estimate_dim(3))
+    out = wide.predict(torch.zeros(2, 4), torch.zeros(2, 5, 3 + c), torch.ones(2, 5, dtype=torch.bool))
+    assert out.shape == (2, 20)
+    with pytest.raises(ValueError, match="out_dim"):
+        TaskStateEstimator(flat_dim=4, point_dim=3 + c, target_class=PART_ID["handle"], out_dim=19)
+
+
+def test_a_version_3_teacher_distils_into_an_estimator_of_its_grasp_depths(tmp_path):
+    """The camera route of a version-3 state policy: the estimator gives 20 numbers, the
+    teacher reads 21, and the exported graph acts as the PyTorch composite."""
+    from dataclasses import asdict, replace
+
+    import onnxruntime as ort
+
+    from csac_arm.envs import state_observation_space
+    from csac_arm.rl.agent import Agent
+    from csac_arm.rl.buffer import ObsAdapter
+    from csac_arm.rl.checkpoint import load_agent, save_checkpoint
+    from csac_arm.rl.env_factory import make_env_for
+    from csac_arm.rl.estimate import load_estimated_policy, read_estimated_policy_file
+    from csac_arm.rl.export import export_onnx, flat_obs
+
+    cfg, shipped = load_agent(POLICIES_DIR / "open-drawer.pt")
+    cfg = replace(cfg, obs_version=3)
+    torch.manual_seed(0)
+    agent = Agent(ObsAdapter(state_observation_space("open-drawer", 3)).dim, 8, cfg.agent, None, total_steps=cfg.steps)
+    save_checkpoint(tmp_path / "teacher.pt", dict(config=asdict(cfg), agent=agent.state_dict()))
+    run_distill(DistillConfig(teacher=str(tmp_path / "teacher.pt"), obs="points-gt", predict="state", iterations=1,
+                              episodes=1, val_episodes=1, min_updates=5, epochs=1), tmp_path / "d", progress=False)
+    assert read_estimated_policy_file(tmp_path / "d" / "policy.pt")["estimator"]["out_dim"] == 20
+    cam_cfg, policy = load_estimated_policy(tmp_path / "d" / "policy.pt")
+    env = make_env_for(cam_cfg, "test")
+    obs, _ = env.reset(seed=0)
+    policy.reset(env)
+    spec = export_onnx(tmp_path / "d" / "policy.pt", tmp_path / "p.onnx")
+    sess, adapt = ort.InferenceSession(str(tmp_path / "p.onnx")), ObsAdapter(env.observation_space)
+    for _ in range(2):
+        ref = policy.act(obs)
+        assert policy.last_estimate.shape == (21,)
+        _, pts, mask = adapt(obs)
+        out = sess.run(None, {"obs": flat_obs(obs, spec), "points": pts[None], "mask": mask[None]})[0][0]
+        np.testing.assert_allclose(out, ref, atol=1e-4)
+        obs = env.step(ref)[0]

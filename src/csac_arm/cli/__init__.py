@@ -208,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="csac", choices=METHODS)
     p.add_argument("--obs", default="state", choices=OBS_KINDS)
     p.add_argument("--obs-version", type=int, default=OBS_VERSION, choices=OBS_VERSIONS,
-                   help="observation content (README 'The tasks'; 3 adds the grasp depths, state policies only)")
+                   help="observation content (README 'The tasks'; 3 adds the grasp depths)")
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--seed", type=int, default=0)
@@ -301,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="objects: the 4 training instances, or a fresh sampled instance per episode")
     p.add_argument("--obs", default="state", choices=[k for k in OBS_KINDS if k == "state" or k.endswith("-frozen")])
     p.add_argument("--obs-version", type=int, default=OBS_VERSION, choices=OBS_VERSIONS,
-                   help="observation content (README 'The tasks'; 3 adds the grasp depths, state policies only)")
+                   help="observation content (README 'The tasks'; 3 adds the grasp depths)")
     p.add_argument("--control-mode", default="joint_delta", choices=CONTROL_MODES)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=None)

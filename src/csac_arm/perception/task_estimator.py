@@ -36,21 +36,25 @@ ESTIMATE_FIELDS = (("target", 3), ("grasp_x", 3), ("grasp_y", 3), ("axis", 3), (
 grasp frame's rotation, the joint axis, the joint anchor, then the joint position, the
 progress and the goal position (18 numbers)."""
 ESTIMATE_DIM = sum(n for _, n in ESTIMATE_FIELDS)
-ESTIMATED_VERSIONS = (1, 2)
-"""Observation versions whose task state the estimate maps to. Version 3's grasp depths are
-not estimated (yet): its state policies have no camera route."""
-
-
-def check_estimable(obs_version: int) -> None:
-    """A clear error for a teacher whose task state the estimator cannot give."""
-    if obs_version not in ESTIMATED_VERSIONS:
-        raise ValueError(f"the camera's task-state estimator gives observation versions "
-                         f"{', '.join(map(str, ESTIMATED_VERSIONS))}; a teacher of version {obs_version} also reads "
-                         f"the grasp depths, which it does not estimate: distil a version-2 teacher, or predict "
-                         f"'action'")
 _OFFSET_FROM_CENTROID = (slice(0, 3), slice(12, 15))  # target and anchor: centroid + learned offset
 VOTE_SCALE = 0.1
 """Metres per unit of a vote's predicted offset (a point of a bar is up to ~10 cm from its centre)."""
+DEPTH_FIELDS = (("depths", 2),)
+"""Observation version 3's addition: the grasp depths (``envs.scene.grasp_depths``), scalars
+along the approach axis, so the same in every frame."""
+
+
+def estimate_dim(obs_version: int) -> int:
+    """The estimate's length for a teacher of ``obs_version``: 18, and 20 from version 3."""
+    return ESTIMATE_DIM + (sum(n for _, n in DEPTH_FIELDS) if obs_version >= 3 else 0)
+
+
+def check_estimate(est_dim: int, obs_version: int) -> None:
+    """A clear error for an estimate that does not hold what a version-``obs_version`` teacher reads."""
+    if est_dim != estimate_dim(obs_version):
+        raise ValueError(f"an estimate of {est_dim} numbers does not give a version-{obs_version} task state, "
+                         f"which needs {estimate_dim(obs_version)} (version 3 adds the grasp depths): use an "
+                         f"estimator fitted for a teacher of that version")
 
 
 def quat_to_mat(quat: np.ndarray) -> np.ndarray:
@@ -60,21 +64,25 @@ def quat_to_mat(quat: np.ndarray) -> np.ndarray:
     return mat.reshape(3, 3)
 
 
-def true_estimate_target(base) -> np.ndarray:
-    """The quantities the estimator learns, from the simulator (training labels only)."""
+def true_estimate_target(base, obs_version: int = 2) -> np.ndarray:
+    """The quantities the estimator learns, from the simulator (training labels only): 18
+    numbers, and from ``obs_version`` 3 the grasp depths."""
     sc, d = base.scene, base.data
     t, rot = d.site_xpos[sc.tcp_site], d.site_xmat[sc.tcp_site].reshape(3, 3)
     grasp = d.site_xmat[sc.grasp_site].reshape(3, 3) if sc.grasp_site >= 0 else d.xmat[sc.moving_body].reshape(3, 3)
     g = rot.T @ grasp
     task = base.task_state(1)  # q, progress, q_goal at 13:16
-    return np.concatenate([rot.T @ (base.target_point() - t), g[:, 0], g[:, 1], rot.T @ d.xaxis[sc.obj_joint],
-                           rot.T @ (d.xanchor[sc.obj_joint] - t), task[13:16]]).astype(np.float32)
+    parts = [rot.T @ (base.target_point() - t), g[:, 0], g[:, 1], rot.T @ d.xaxis[sc.obj_joint],
+             rot.T @ (d.xanchor[sc.obj_joint] - t), task[13:16]]
+    if obs_version >= 3:
+        parts.append(base.task_state(3)[19:21])
+    return np.concatenate(parts).astype(np.float32)
 
 
 def task_state_from_estimate(est: np.ndarray, tcp_pose: np.ndarray, obs_version: int = 2) -> np.ndarray:
-    """An estimate (18,) in the tool frame and the tool's pose (7,: position, quaternion) ->
-    the teacher's task state (16 or 19,) in the world frame, as ``task_state`` lays it out."""
-    check_estimable(obs_version)
+    """An estimate (18 or 20,) in the tool frame and the tool's pose (7,: position, quaternion)
+    -> the teacher's task state (16, 19 or 21,) in the world frame, as ``task_state`` lays it out."""
+    check_estimate(len(est), obs_version)
     t, rot = np.asarray(tcp_pose[:3], np.float64), quat_to_mat(tcp_pose[3:7])
     est = np.asarray(est, np.float64)
     x = est[3:6] / max(np.linalg.norm(est[3:6]), 1e-8)  # Gram-Schmidt: the nearest rotation's frame
@@ -89,6 +97,8 @@ def task_state_from_estimate(est: np.ndarray, tcp_pose: np.ndarray, obs_version:
     parts = [t + rel, quat, axis / max(np.linalg.norm(axis), 1e-8), t + rot @ est[12:15], est[15:18]]
     if obs_version >= 2:
         parts.append(rel)
+    if obs_version >= 3:
+        parts.append(est[18:20])
     return np.concatenate(parts).astype(np.float32)
 
 
@@ -125,9 +135,9 @@ def _unit_t(v: torch.Tensor) -> torch.Tensor:
 
 
 def task_state_from_estimate_t(est: torch.Tensor, tcp_pose: torch.Tensor, obs_version: int = 2) -> torch.Tensor:
-    """``task_state_from_estimate`` on batches of tensors (B, 18), (B, 7) -> (B, 16 or 19),
-    in operations an ONNX graph holds (the deployed estimated-state policy's)."""
-    check_estimable(obs_version)
+    """``task_state_from_estimate`` on batches of tensors (B, 18 or 20), (B, 7) -> (B, 16, 19
+    or 21), in operations an ONNX graph holds (the deployed estimated-state policy's)."""
+    check_estimate(est.shape[1], obs_version)
     t, rot = tcp_pose[:, :3], _quat_to_mat_t(tcp_pose[:, 3:7])
     apply = lambda v: torch.einsum("bij,bj->bi", rot, v)  # noqa: E731
     x = _unit_t(est[:, 3:6])
@@ -138,6 +148,8 @@ def task_state_from_estimate_t(est: torch.Tensor, tcp_pose: torch.Tensor, obs_ve
     parts = [t + rel, _mat_to_quat_t(grasp), _unit_t(apply(est[:, 9:12])), t + apply(est[:, 12:15]), est[:, 15:18]]
     if obs_version >= 2:
         parts.append(rel)
+    if obs_version >= 3:
+        parts.append(est[:, 18:20])
     return torch.cat(parts, -1)
 
 
@@ -158,7 +170,8 @@ def shortened_offset(target: torch.Tensor, centroid: torch.Tensor, radius: float
 
 
 class TaskStateEstimator(nn.Module):
-    """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18).
+    """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18),
+    or (B, ``out_dim``): 20 for a version-3 teacher (``estimate_dim``).
 
     PointNet with part centroids, then an MLP beside the normalised flat observation. The
     outputs are normalised; ``predict`` maps them back to metres and adds the target part's
@@ -169,8 +182,11 @@ class TaskStateEstimator(nn.Module):
     votes (position + predicted offset) wherever one is in view, the regression elsewhere."""
 
     def __init__(self, flat_dim: int, point_dim: int, target_class: int, hidden=(256, 256), votes: bool = False,
-                 near_clip: tuple[float, float] | None = None):
+                 near_clip: tuple[float, float] | None = None, out_dim: int = ESTIMATE_DIM):
         super().__init__()
+        if out_dim not in (estimate_dim(2), estimate_dim(3)):
+            raise ValueError(f"out_dim must be {estimate_dim(2)} or {estimate_dim(3)} (estimate_dim), got {out_dim}")
+        self.out_dim = out_dim
         self.near_clip = checked_near_clip(near_clip)
         """(d, r): where the estimated target lies within d of the tool and the target part is in
         view, its learned offset from the part's centroid is shortened to at most r (a rule at
@@ -181,10 +197,10 @@ class TaskStateEstimator(nn.Module):
         self.flat_dim, self.point_dim, self.target_class, self.votes = flat_dim, point_dim, target_class, votes
         self.pointnet = PointNet(point_dim, centroids=True)
         self.body = mlp(self.pointnet.feature_dim + flat_dim, hidden)
-        self.out = nn.Linear(hidden[-1], ESTIMATE_DIM)
+        self.out = nn.Linear(hidden[-1], out_dim)
         if votes:  # per point: its feature beside the global one -> offset (3) and weight logit (1)
             self.vote = nn.Sequential(mlp(self.pointnet.point_dim + hidden[-1], (128,)), nn.Linear(128, 4))
-        for name, dim in (("x_mean", flat_dim), ("x_std", flat_dim), ("y_mean", ESTIMATE_DIM), ("y_std", ESTIMATE_DIM)):
+        for name, dim in (("x_mean", flat_dim), ("x_std", flat_dim), ("y_mean", out_dim), ("y_std", out_dim)):
             self.register_buffer(name, torch.zeros(dim) if "mean" in name else torch.ones(dim))
 
     def centroid(self, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -197,10 +213,9 @@ class TaskStateEstimator(nn.Module):
         target and anchor rows, zero elsewhere."""
         return self._placed(self.centroid(points, mask))
 
-    @staticmethod
-    def _placed(c: torch.Tensor) -> torch.Tensor:
-        """A centroid (B, 3) on the target and anchor rows of an (B, 18) estimate."""
-        place = torch.zeros(3, ESTIMATE_DIM, dtype=c.dtype, device=c.device)  # (3, 18): centroid -> its rows
+    def _placed(self, c: torch.Tensor) -> torch.Tensor:
+        """A centroid (B, 3) on the target and anchor rows of an (B, out_dim) estimate."""
+        place = torch.zeros(3, self.out_dim, dtype=c.dtype, device=c.device)  # (3, 18): centroid -> its rows
         for s in _OFFSET_FROM_CENTROID:
             place[:, s] = torch.eye(3, dtype=c.dtype, device=c.device)
         return c @ place

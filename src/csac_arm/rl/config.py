@@ -214,9 +214,9 @@ class TrainConfig:
     obs_version: int = 2
     """The env's observation content (``envs.OBS_VERSIONS``): 2 adds qvel, the servo
     targets' lead and the tool-to-target vector to version 1's; 3 adds the grasp depths
-    (``envs.scene.grasp_depths``; state policies only: the camera's estimator does not give
-    them). Runs saved before the field existed read as 1, so that their policies are shown
-    what they were trained on."""
+    (``envs.scene.grasp_depths``; a camera student of a version-3 teacher estimates them too).
+    Runs saved before the field existed read as 1, so that their policies are shown what
+    they were trained on."""
     sampler: str = "fcua"
     """Point observations: the part point sampler, a name of ``perception.sampling.
     SAMPLER_VARIANTS`` (the paper's 'fcua', its two ablations, 'random', 'fps', 'uniform')."""

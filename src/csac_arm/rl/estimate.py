@@ -26,8 +26,10 @@ from ..common.seeding import seed_everything
 from ..envs import state_observation_space
 from ..envs.objects import PART_ID
 from ..perception.task_estimator import (
+    ESTIMATE_DIM,
     TaskStateEstimator,
-    check_estimable,
+    check_estimate,
+    estimate_dim,
     estimate_loss,
     task_state_from_estimate,
     true_estimate_target,
@@ -59,7 +61,7 @@ class EstimatedStatePolicy:
     def __init__(self, teacher, teacher_cfg, estimator: TaskStateEstimator, adapt: ObsAdapter | None = None):
         self.teacher, self.estimator, self.adapt = teacher, estimator, adapt
         self.version = teacher_cfg.obs_version
-        check_estimable(self.version)
+        check_estimate(estimator.out_dim, self.version)
         space = state_observation_space(teacher_cfg.task, self.version)
         self.teacher_adapt = ObsAdapter(space)
         self.last_estimate: np.ndarray | None = None
@@ -94,7 +96,7 @@ class EstimatedTaskObservation(gym.ObservationWrapper):
 
     def __init__(self, env, estimator: TaskStateEstimator, task: str, obs_version: int):
         super().__init__(env)
-        check_estimable(obs_version)
+        check_estimate(estimator.out_dim, obs_version)
         self.estimator, self.version = estimator.eval(), obs_version
         self.camera_adapt = ObsAdapter(env.observation_space)
         self.observation_space = state_observation_space(task, obs_version)
@@ -119,7 +121,7 @@ class StateLabelled:
         self.teacher_acts = bool(self.rng.uniform() < self.beta)
 
     def act(self, obs) -> np.ndarray:
-        self.labels.append(true_estimate_target(self.base))
+        self.labels.append(true_estimate_target(self.base, self.composite.version))
         c = self.composite
         if self.teacher_acts:
             vec = c.teacher_adapt(self.base.state_observation(c.version))[0]
@@ -161,14 +163,15 @@ def save_estimated_policy(path: Path, cfg, est: TaskStateEstimator, teacher_file
     save_checkpoint(Path(path), dict(
         kind=POLICY_KIND, config=asdict(cfg), provenance=provenance,
         estimator=dict(weights=est.state_dict(), flat_dim=est.flat_dim, point_dim=est.point_dim,
-                       target_class=est.target_class, votes=est.votes, near_clip=est.near_clip),
+                       target_class=est.target_class, votes=est.votes, near_clip=est.near_clip,
+                       out_dim=est.out_dim),
         teacher=torch.load(teacher_file, map_location="cpu", weights_only=False)))
 
 
 def estimator_from_state(e: dict) -> TaskStateEstimator:
     """The (evaluation-mode) estimator of a policy file's 'estimator' entry."""
     est = TaskStateEstimator(e["flat_dim"], e["point_dim"], e["target_class"], votes=e.get("votes", False),
-                             near_clip=e.get("near_clip"))
+                             near_clip=e.get("near_clip"), out_dim=e.get("out_dim", ESTIMATE_DIM))
     est.load_state_dict(e["weights"])
     return est.eval()
 
@@ -232,7 +235,6 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     out.mkdir(parents=True, exist_ok=True)
     commit = git_commit()
     teacher_cfg, teacher, teacher_prov = load_teacher(cfg.teacher)
-    check_estimable(teacher_cfg.obs_version)  # before any episode is collected
     seed_everything(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     sc = cfg.student_config(teacher_cfg)
@@ -241,7 +243,7 @@ def run_state_distill(cfg, out: str | Path, resume: dict | None, progress: bool 
     env.reset(seed=cfg.seed)
     target_class = PART_ID[env.unwrapped.scene.obj.target_part]
     est = TaskStateEstimator(adapt.dim, adapt.points_shape[1], target_class, votes=cfg.votes,
-                             near_clip=cfg.near_clip)
+                             near_clip=cfg.near_clip, out_dim=estimate_dim(teacher_cfg.obs_version))
     opt = torch.optim.Adam(est.parameters(), lr=cfg.lr)
     if resume is not None:
         est.load_state_dict(resume["estimator"])
