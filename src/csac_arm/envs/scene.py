@@ -92,7 +92,7 @@ class Scene:
     target_geoms: np.ndarray  # geoms of the target part class on the moving subtree
     pad_geoms: np.ndarray  # (2,) left and right pad
     hinge: bool  # True: revolute joint, False: prismatic
-    face_geoms: np.ndarray  # the object's colliding geoms outside the target part class (``face_standoff``)
+    face_geoms: np.ndarray  # the object's colliding geoms outside the target part class (``grasp_depths``)
 
 
 def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
@@ -147,7 +147,7 @@ def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
         finger_qpos=np.array([model.jnt_qposadr[j] for j in fingers]),
         finger_dof=np.array([model.jnt_dofadr[j] for j in fingers]),
         tcp_site=name(S, "robot/tcp"), hand_camera=name(C, "robot/hand_camera"),
-        scene_camera=name(C, "scene_camera"), root_body=name(B, OBJECT_PREFIX + "root"),
+        scene_camera=name(C, "scene_camera"), root_body=root,
         obj_joint=obj_joint, obj_qpos=int(model.jnt_qposadr[obj_joint]), obj_dof=int(model.jnt_dofadr[obj_joint]),
         moving_body=moving, grasp_site=grasp, geom_part=geom_part, target_geoms=np.array(target),
         pad_geoms=np.array([name(G, "robot/left_pad"), name(G, "robot/right_pad")]),

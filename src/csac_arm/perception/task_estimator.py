@@ -215,7 +215,7 @@ class TaskStateEstimator(nn.Module):
 
     def _placed(self, c: torch.Tensor) -> torch.Tensor:
         """A centroid (B, 3) on the target and anchor rows of an (B, out_dim) estimate."""
-        place = torch.zeros(3, self.out_dim, dtype=c.dtype, device=c.device)  # (3, 18): centroid -> its rows
+        place = torch.zeros(3, self.out_dim, dtype=c.dtype, device=c.device)  # (3, out_dim): centroid -> its rows
         for s in _OFFSET_FROM_CENTROID:
             place[:, s] = torch.eye(3, dtype=c.dtype, device=c.device)
         return c @ place
