@@ -27,6 +27,7 @@ import dataclasses
 import time
 
 from csac_arm.common.io import atomic_write_json
+from csac_arm.envs import TASK_STATE_DIM
 from csac_arm.envs.objects import PART_CLASSES
 from csac_arm.perception.sampling import OBJECT_PARTS
 from csac_arm.rl.env_factory import make_env_for
@@ -34,9 +35,10 @@ from csac_arm.rl.estimate import load_estimated_policy
 from csac_arm.rl.rollout import evaluate
 
 FIELDS = {"target": (0, 1, 2, 16, 17, 18), "quat": (3, 4, 5, 6), "axis": (7, 8, 9), "anchor": (10, 11, 12),
-          "qpg": (13, 14, 15)}
-"""Indices of each field in ``task_state`` (16 numbers, 19 in observation version 2: the last
-three are the target relative to the tool, replaced with the target)."""
+          "qpg": (13, 14, 15), "depths": (19, 20)}
+"""Indices of each field in ``task_state`` (``TASK_STATE_DIM``: 16 numbers, 19 in observation
+version 2, whose last three are the target relative to the tool, replaced with the target; 21
+in version 3, whose last two are the grasp depths)."""
 
 
 def field_indices(spec: str, dim: int) -> list[int]:
@@ -68,7 +70,7 @@ def run_condition(path: str, spec: str, objects: tuple[str, ...], split: str, ep
         cfg = dataclasses.replace(cfg, obs="points-gt", segmenter="")
     env = make_env_for(cfg, split, objects=objects or None)
     estimate = policy.estimate
-    idx = field_indices(spec, 19 if policy.version >= 2 else 16)
+    idx = field_indices(spec, TASK_STATE_DIM[policy.version])
 
     def partly_true(obs):
         est = estimate(hidden(obs, hide)).copy()
@@ -99,7 +101,7 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     for spec in args.replace or ["none"]:
-        field_indices(spec, 19)  # a typo fails before the first episode, not after an hour
+        field_indices(spec, max(TASK_STATE_DIM.values()))  # a typo fails before the first episode, not after an hour
     objects = tuple(args.object or ())
     res = [run_condition(args.policy, s, objects, args.split, args.episodes, gt, tuple(args.hide or ()))
            for gt in ((False, True) if args.gt_masks else (False,)) for s in args.replace or ["none"]]

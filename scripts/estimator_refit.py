@@ -111,10 +111,10 @@ def main() -> None:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     est = TaskStateEstimator(tr["obs"].shape[1], tr["points"].shape[2], PART_ID["handle"],
-                             votes=args.variant.startswith("votes"))
+                             votes=args.variant.startswith("votes"), out_dim=y.shape[1])
     est.set_normalisation(train["obs"], train["points"], train["mask"], y)
     opt = torch.optim.Adam(est.parameters(), lr=1e-3)
-    row_w = torch.ones(18)
+    row_w = torch.ones(y.shape[1])
     row_w[0:3] = 5.0
     t0 = time.time()
     for _ in range(args.updates):

@@ -391,3 +391,19 @@ def test_foreign_descriptions_load_with_a_plannable_grasp(description):
     obj = load_custom_object(description)
     assert obj.grasp_site is not None and obj.target > 0
     assert "handle" in obj.parts.values() or "switchlink" in obj.parts.values()
+
+
+def test_grasp_depths_of_a_part_map_without_the_target_class(tmp_path):
+    """Observation version 3 on a custom object: the bar's near surface and the panel behind it.
+    Labelled without any 'handle' geom, the whole moving part is the target, and the face
+    behind the grasp point is then the fixed frame, never the part itself (which read as a
+    face 0 cm behind its own bar)."""
+    labelled = OpenDoorEnv(objects=[load_custom_object(write_object(tmp_path))], obs_version=3)
+    obs, _ = labelled.reset(seed=0)
+    np.testing.assert_allclose(obs["task"][19:], [-0.011, 0.06], atol=1e-3)  # the bar's radius; the panel
+    unlabelled = load_custom_object(write_object(tmp_path, parts={"base": "cabinet", "panel_geom": "door",
+                                                                 "grip": "door"}))
+    env = OpenDoorEnv(objects=[unlabelled], obs_version=3)
+    obs, _ = env.reset(seed=0)
+    assert not set(env.scene.face_geoms.tolist()) & set(env.scene.target_geoms.tolist())
+    np.testing.assert_allclose(obs["task"][19:], [-0.011, 0.10], atol=1e-3)  # the bar; the frame behind the panel

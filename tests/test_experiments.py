@@ -114,7 +114,10 @@ def test_report_writes_every_table_and_figure(tmp_path):
     assert len(curves) == 3 * (3 * 2 + 1) * 3
 
 
-def test_export_onnx_matches_pytorch_and_ship_policy(tmp_path):
+@pytest.mark.parametrize("obs_version", [2, 3])
+def test_export_onnx_matches_pytorch_and_ship_policy(tmp_path, obs_version):
+    """At version 3 the graph reads the grasp depths from 'task' and its spec says so: a
+    deployment must cast the rays (or measure the depths) itself."""
     import onnxruntime as ort
 
     from csac_arm.rl.agent import AgentConfig
@@ -127,12 +130,13 @@ def test_export_onnx_matches_pytorch_and_ship_policy(tmp_path):
     from csac_arm.rl.trainer import Trainer
 
     cfg = TrainConfig(task="open-door", steps=120, start_steps=50, update_after=50, batch_size=32, eval_every=0,
-                      checkpoint_every=100, agent=AgentConfig(hidden=(32, 32)))
+                      checkpoint_every=100, agent=AgentConfig(hidden=(32, 32)), obs_version=obs_version)
     Trainer(cfg, tmp_path / "run", progress=False).train()
     assert main(["export", str(tmp_path / "run"), "--onnx", str(tmp_path / "p.onnx"),
                  "--policy", str(tmp_path / "p.pt")]) == 0
     spec = load_spec(tmp_path / "p.onnx")
-    assert spec["inputs"] == {"obs": [48]} and len(spec["action"]["low"]) == 8  # observation version 2
+    assert spec["inputs"] == {"obs": [{2: 48, 3: 50}[obs_version]]} and len(spec["action"]["low"]) == 8  # task 19 or 21
+    assert spec["obs_version"] == obs_version and ("grasp depths" in spec["note"]) == (obs_version == 3)
     sess = ort.InferenceSession(str(tmp_path / "p.onnx"))
     for source in (tmp_path / "run", tmp_path / "p.pt"):  # the checkpoint and the shipped file act alike
         _, agent = load_agent(source)

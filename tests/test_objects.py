@@ -180,7 +180,7 @@ def test_wide_objects_reach_past_the_base_ranges_and_keep_their_own_names():
     assert min(o.target for o in doors) < 0.75 and not all(o.params["handle_vertical"] for o in doors)
     assert min(o.params["damping"] for o in drawers) < 1.0 and max(o.params["width"] for o in drawers) > 0.52
     assert {o.params["handle_type"] for o in drawers} == {"bar", "knob", "u"}
-    # a handle nearer its face than the pads are long is grasped near the pads' tips
+    # a handle nearer its face than PAD_CLEARANCE (4.5 cm) is grasped near the pads' tips
     close = min(drawers, key=lambda o: o.params["standoff"])
     site_x = close.spec.site("grasp").pos[0]
     face_x = close.params["handle_pos"][0] + close.params["standoff"]

@@ -91,7 +91,8 @@ def cmd_demos(args) -> int:
 
     cfg = TrainConfig(task=args.task, obs=args.obs, obs_version=args.obs_version, control_mode=args.control_mode,
                       seed=args.seed)
-    out = args.out or f"runs/demos/{args.task}-{args.obs}.npz"
+    version = "" if args.obs_version == 1 else f"-o{args.obs_version}"  # as grid.demo_file names them
+    out = args.out or f"runs/demos/{args.task}-{args.obs}{version}.npz"
     demos = write_demos(out, make_env_for(cfg, args.split), args.episodes, noise=args.noise, seed=args.seed,
                         meta=dict(task=args.task, obs=args.obs, control_mode=args.control_mode, split=args.split))
     print(f"{out}: {len(demos['reward'])} transitions from {args.episodes} episodes, "

@@ -136,8 +136,11 @@ def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
         if int(model.body_parentid[b]) in in_object:
             in_object.add(b)
     collides = (model.geom_contype | model.geom_conaffinity) != 0
+    # Not the target's own geoms either: where the part map names no geom of the target class,
+    # the moving subtree is the target, and its panel must not read as the face behind itself.
+    tset = set(target)
     face = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in in_object and geom_part[g] != target_cls
-            and collides[g]]
+            and g not in tset and collides[g]]
     return Scene(
         obj=obj, model=model,
         arm_qpos=np.array([model.jnt_qposadr[j] for j in arm_j]),
@@ -181,12 +184,16 @@ def grasp_depths(scene: Scene, data: mujoco.MjData) -> tuple[float, float]:
     """Where the grasped section and the object behind it lie along the grasp frame's
     approach axis (its z, the tool's way in), measured from the grasp point (m):
     (handle depth, face depth). The handle depth is that of the target part's near surface:
-    about minus its radius where the site sits in the bar, positive where the site stands
-    off a bar closer to its face than the pads are long (``handles.add_grasp_site``). The
+    negative where the site sits in the handle (minus a bar's radius, minus half a knob's
+    length), positive where the site stands off a handle closer to its face than
+    ``PAD_CLEARANCE`` (``handles.add_grasp_site``); where the ray misses the part (a foreign
+    handle beside the site's axis), the depth of its geoms' mean centre along the axis. The
     face depth is that of the nearest other colliding geom of the object: how deep the
     fingers may reach before they meet the face (``MAX_DEPTH`` if beyond it). Both come from
     rays cast from ``_RAY_BACK`` out along the axis, so any object with a grasp site has
-    them, a foreign one too. Without a grasp site (no approach axis): (0, ``MAX_DEPTH``)."""
+    them, a foreign one too. Without a grasp site (no approach axis): (0, ``MAX_DEPTH``), what
+    a site inside a handle with nothing behind it would read; a version-3 policy on such an
+    object is told nothing by them (every generated object has a site)."""
     if scene.grasp_site < 0:
         return 0.0, MAX_DEPTH
     d = data
@@ -194,4 +201,7 @@ def grasp_depths(scene: Scene, data: mujoco.MjData) -> tuple[float, float]:
     start = d.site_xpos[scene.grasp_site] - _RAY_BACK * vec
     handle = _ray_to(scene, d, scene.target_geoms, start, vec) - _RAY_BACK
     face = _ray_to(scene, d, scene.face_geoms, start, vec) - _RAY_BACK
-    return (0.0 if not np.isfinite(handle) else handle), float(min(face, MAX_DEPTH))
+    if not np.isfinite(handle):
+        centre = d.geom_xpos[scene.target_geoms].mean(axis=0)
+        handle = float((centre - d.site_xpos[scene.grasp_site]) @ vec)
+    return float(handle), float(min(face, MAX_DEPTH))

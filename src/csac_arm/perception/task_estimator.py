@@ -170,8 +170,8 @@ def shortened_offset(target: torch.Tensor, centroid: torch.Tensor, radius: float
 
 
 class TaskStateEstimator(nn.Module):
-    """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, 18),
-    or (B, ``out_dim``): 20 for a version-3 teacher (``estimate_dim``).
+    """(flat proprioception (B, D), part points (B, N, 3 + C), mask (B, N)) -> estimate (B, ``out_dim``):
+    18, or 20 for a version-3 teacher (``estimate_dim``).
 
     PointNet with part centroids, then an MLP beside the normalised flat observation. The
     outputs are normalised; ``predict`` maps them back to metres and adds the target part's
@@ -209,7 +209,7 @@ class TaskStateEstimator(nn.Module):
         return torch.einsum("bn,bnd->bd", w, points[..., :3].float()) / w.sum(1, keepdim=True).clamp_min(1.0)
 
     def offset(self, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """What ``predict`` adds to the de-normalised output (B, 18): the centroid on the
+        """What ``predict`` adds to the de-normalised output (B, out_dim): the centroid on the
         target and anchor rows, zero elsewhere."""
         return self._placed(self.centroid(points, mask))
 
@@ -228,7 +228,7 @@ class TaskStateEstimator(nn.Module):
             self.y_mean.copy_(y.mean(0)), self.y_std.copy_(y.std(0).clamp_min(1e-3))
 
     def forward(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """The normalised output (B, 18)."""
+        """The normalised output (B, out_dim)."""
         x = (flat - self.x_mean) / self.x_std
         h = self.pointnet.point_features(points)
         g = self.body(torch.cat([self.pointnet.pool(h, points, mask), x], dim=-1))
@@ -245,17 +245,17 @@ class TaskStateEstimator(nn.Module):
         return torch.cat([torch.where(seen, vote_n, out[:, 0:3].float()), out[:, 3:].float()], dim=-1)
 
     def normalised_target(self, targets: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """True estimate targets (B, 18) in the output's normalised space (the loss's)."""
+        """True estimate targets (B, out_dim) in the output's normalised space (the loss's)."""
         return (targets - self.offset(points, mask) - self.y_mean) / self.y_std
 
     def unclipped_estimate(self, flat: torch.Tensor, points: torch.Tensor,
                            mask: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The estimate (B, 18) before ``near_clip``, and the target part's centroid (B, 3) it is placed on."""
+        """The estimate (B, out_dim) before ``near_clip``, and the target part's centroid (B, 3) it is placed on."""
         c = self.centroid(points, mask)
         return self(flat, points, mask) * self.y_std + self.y_mean + self._placed(c), c
 
     def estimate(self, flat: torch.Tensor, points: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """The estimate (B, 18) in metres, unit vectors and joint units (what an exported
+        """The estimate (B, out_dim) in metres, unit vectors and joint units (what an exported
         graph computes; ``predict`` without gradients)."""
         est, c = self.unclipped_estimate(flat, points, mask)
         if self.near_clip is None:

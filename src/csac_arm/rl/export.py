@@ -42,7 +42,11 @@ def _layout(space, adapt: ObsAdapter) -> list[dict]:
 def _write_spec(onnx_path: Path, cfg, method: str, env, names: list[str], inputs: list[torch.Tensor],
                 layout: list[dict], note: str, checkpoint, **fields) -> dict:
     """``<onnx_path>.json``: what the graph takes (inputs, the 'obs' layout) and gives (the action box)."""
-    spec = dict(task=cfg.task, method=method, **fields, obs=cfg.obs, control_mode=cfg.control_mode,
+    if cfg.obs == "state" and cfg.obs_version >= 3:  # the graph cannot cast the rays itself
+        note += ("; 'task' ends with the grasp depths (envs.scene.grasp_depths: ray casts along the grasp "
+                 "site's approach axis at the episode's start), which a deployment must supply")
+    spec = dict(task=cfg.task, method=method, **fields, obs=cfg.obs, obs_version=cfg.obs_version,
+                control_mode=cfg.control_mode,
                 inputs={n: list(x.shape[1:]) for n, x in zip(names, inputs)}, obs_layout=layout,
                 note="'obs' is the observation dict's entries in this order, each flattened, float32" + note,
                 action=dict(low=env.action_space.low.tolist(), high=env.action_space.high.tolist()),

@@ -84,9 +84,9 @@ def frame_quat(x_axis: np.ndarray, z_axis: np.ndarray) -> list[float]:
 
 def add_grasp_site(body: mujoco.MjsBody, centre: np.ndarray, face_x: float, vertical: bool) -> None:
     """The ``grasp`` site at the grasped section's ``centre``, approach axis into the face,
-    fingers closing across the bar. A handle closer to its face than the pads are long is
-    pinched near the pads' tips: the site (the tool's target) stands off the face by at least
-    PAD_CLEARANCE."""
+    fingers closing across the bar. The tool point sits mid-pad, so a handle closer to its
+    face than PAD_CLEARANCE (half the pads' 7 cm, plus 1 cm) is pinched near the pads' tips:
+    the site (the tool's target) stands off the face by at least PAD_CLEARANCE."""
     finger = np.array([0.0, 1.0, 0.0]) if vertical else np.array([0.0, 0.0, 1.0])
     site_pos = centre.copy()
     site_pos[0] = min(centre[0], face_x - PAD_CLEARANCE)
