@@ -16,10 +16,10 @@ CAMERA = POLICIES_DIR / "open-drawer-points.pt"
 
 
 @pytest.fixture(scope="module")
-def teacher_run(tmp_path_factory):
-    """A run checkpoint of the camera drawer's teacher: its shipped actor, critics of its own
-    (the shipped file has none) and a multiplier value that is not the default."""
-    cfg, agent = load_agent(POLICIES_DIR / "open-drawer.pt")
+def teacher_run(tmp_path_factory, camera_drawer_teacher):
+    """A run checkpoint of the camera drawer's teacher: its actor, critics of its own (the
+    policy file has none) and a multiplier value that is not the default."""
+    cfg, agent = load_agent(camera_drawer_teacher)
     torch.manual_seed(0)
     agent.multiplier.value = 7.5
     path = tmp_path_factory.mktemp("teacher") / "checkpoint.pt"
@@ -79,7 +79,7 @@ def test_finetune_starts_from_the_teachers_values_and_writes_a_camera_policy(tea
         torch.testing.assert_close(a, b)
 
 
-def test_finetune_errors_name_the_problem(teacher_run, tmp_path):
+def test_finetune_errors_name_the_problem(teacher_run, tmp_path, camera_drawer_teacher):
     from csac_arm.rl.estimate import load_estimator
     from csac_arm.rl.finetune import finetune_config
 
@@ -93,7 +93,7 @@ def test_finetune_errors_name_the_problem(teacher_run, tmp_path):
     with pytest.raises(ValueError, match="not an estimated-state policy"):
         finetune_config(POLICIES_DIR / "open-drawer.pt", path)
     other = tmp_path / "other.pt"
-    tcfg, agent = load_agent(POLICIES_DIR / "open-drawer.pt")
+    tcfg, agent = load_agent(camera_drawer_teacher)
     with torch.no_grad():
         agent.actor.mean.bias += 1.0
     save_checkpoint(other, dict(config=asdict(tcfg), agent=agent.state_dict()))
@@ -101,6 +101,6 @@ def test_finetune_errors_name_the_problem(teacher_run, tmp_path):
         finetune_config(CAMERA, other)
     from csac_arm.rl.trainer import Trainer
 
-    cfg = replace(finetune_config(CAMERA, path, steps=10), init_policy=str(POLICIES_DIR / "open-drawer.pt"))
+    cfg = replace(finetune_config(CAMERA, path, steps=10), init_policy=str(camera_drawer_teacher))
     with pytest.raises(ValueError, match="holds an actor only"):
         Trainer(cfg, tmp_path / "run", progress=False)._warm_start()

@@ -195,10 +195,10 @@ def test_state_distill_drives_with_near_clip_and_saves_it(tmp_path, monkeypatch)
         run_distill(DistillConfig(**{**cfg.__dict__, "near_clip": (0.1, 0.01), "iterations": 2}), tmp_path)
 
 
-def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch):
+def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch, camera_drawer_teacher):
     import csac_arm.rl.estimate as estimate
 
-    cfg = DistillConfig(teacher=str(POLICIES_DIR / "open-drawer.pt"), obs="points-gt", predict="state",
+    cfg = DistillConfig(teacher=str(camera_drawer_teacher), obs="points-gt", predict="state",
                         iterations=2, episodes=1, val_episodes=1, min_updates=20, epochs=1)
     fit, calls = estimate.fit_estimator, []
 
@@ -256,11 +256,11 @@ def test_state_distill_writes_a_camera_policy_and_resumes(tmp_path, monkeypatch)
         ship_policy(tmp_path / "policy.pt", tmp_path / "shipped.pt")
 
 
-def test_with_teacher_keeps_the_estimator_and_checks_the_teacher(tmp_path):
+def test_with_teacher_keeps_the_estimator_and_checks_the_teacher(tmp_path, camera_drawer_teacher):
     from csac_arm.rl.estimate import load_estimated_policy, with_teacher
 
     camera = POLICIES_DIR / "open-drawer-points.pt"
-    teacher = torch.load(POLICIES_DIR / "open-drawer.pt", map_location="cpu", weights_only=False)
+    teacher = torch.load(camera_drawer_teacher, map_location="cpu", weights_only=False)
     w = teacher["agent"]["actor"]
     name = "mean.bias"
     w[name] = w[name] + 0.5  # another drawer teacher
@@ -275,6 +275,8 @@ def test_with_teacher_keeps_the_estimator_and_checks_the_teacher(tmp_path):
     assert not np.allclose(old.teacher.act(x.numpy()[0], deterministic=True), new.teacher.act(x.numpy()[0], deterministic=True))
     with pytest.raises(ValueError, match="reads 'open-door'"):
         with_teacher(camera, POLICIES_DIR / "open-door.pt", tmp_path / "bad.pt")
+    with pytest.raises(ValueError, match="at obs version 3"):  # the shipped state drawer reads the grasp depths
+        with_teacher(camera, POLICIES_DIR / "open-drawer.pt", tmp_path / "bad.pt")
 
 
 def test_an_estimate_must_hold_what_its_teachers_version_reads():
