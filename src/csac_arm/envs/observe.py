@@ -21,7 +21,8 @@ OBS_VERSION = 2
 """The default observation content (1: qpos, gripper, tcp_pose and the 16-number task state;
 2: also qvel, the servo targets' lead over qpos, and the target relative to the tool;
 3: also the grasp depths, ``scene.grasp_depths``). A run's saved config records it, so that
-a policy is always shown what it was trained on; the shipped policies read version 2."""
+a policy is always shown what it was trained on; the shipped state drawer reads version 3
+(since 2026-12-25), the other shipped policies and the camera policies' teachers version 2."""
 OBS_VERSIONS = (1, 2, 3)
 TASK_STATE_DIM = {1: 16, 2: 19, 3: 21}
 """Length of the 'task' entry per observation version."""

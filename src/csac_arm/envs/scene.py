@@ -92,7 +92,7 @@ class Scene:
     target_geoms: np.ndarray  # geoms of the target part class on the moving subtree
     pad_geoms: np.ndarray  # (2,) left and right pad
     hinge: bool  # True: revolute joint, False: prismatic
-    face_geoms: np.ndarray  # the object's colliding geoms outside the target part class (``grasp_depths``)
+    face_geoms: np.ndarray  # colliding object geoms of another class than the target, none its own (``grasp_depths``)
 
 
 def compile_scene(obj: ArticulatedObject, cfg: TaskConfig) -> Scene:
