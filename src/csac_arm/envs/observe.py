@@ -114,8 +114,13 @@ class ObservationMixin:
         if v >= 2:
             parts.append(p - d.site_xpos[sc.tcp_site])
         if v >= 3:
-            parts.append(self._grasp_depths)
+            parts.append(self.grasp_depths())
         return np.concatenate(parts)
+
+    def grasp_depths(self) -> np.ndarray:
+        """This episode's grasp depths (2,: ``scene.grasp_depths`` at reset), version 3's
+        addition to the task state, without building the rest of it."""
+        return self._grasp_depths
 
     def _cache_renderer(self, key, renderer) -> None:
         self._renderers[key] = renderer

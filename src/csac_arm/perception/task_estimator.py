@@ -75,7 +75,7 @@ def true_estimate_target(base, obs_version: int = 2) -> np.ndarray:
     parts = [rot.T @ (base.target_point() - t), g[:, 0], g[:, 1], rot.T @ d.xaxis[sc.obj_joint],
              rot.T @ (d.xanchor[sc.obj_joint] - t), task[13:16]]
     if obs_version >= 3:
-        parts.append(base.task_state(3)[19:21])
+        parts.append(base.grasp_depths())
     return np.concatenate(parts).astype(np.float32)
 
 
