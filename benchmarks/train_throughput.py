@@ -15,8 +15,9 @@ steady rate a user sees in a long run; the compile time itself is printed too.
 ``--obs points-gt`` (or ``points``) measures an end-to-end point-cloud run instead: CSAC from
 scratch on open-drawer (no demonstrations: random actions and no updates for the first 300
 steps, then UTD 1 at batch 256, the PointNet trained by the critic loss; no periodic
-evaluation), float32 eager, with the PointNet's pass as it is and as it was before
-2026-12-24 (``pointnet_update.AmaxPointNet``), side by side; the rate is the updating phase's.
+evaluation), float32 eager (the default), with the PointNet's pass as it was before
+2026-12-24 (``pointnet_update.AmaxPointNet``), and with the fast options ``POINT_FAST``, side
+by side; the rate is the updating phase's.
 
     .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 450 --repeats 2 --threads 1
 """
@@ -49,8 +50,13 @@ from csac_arm.rl.trainer import Trainer  # noqa: E402
 VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "fp32 compiled": dict(precision="fp32", compile=True)}
 BF16_VARIANTS = {"bf16 compiled": dict(precision="bf16", compile=True)}  # timed only on a CPU with native bf16
 POINT_WARMUP = 300  # > the batch size (256): updates need that many transitions
+POINT_FAST = dict(encoder_precision="bf16", target_encoder=False, encoder_grad_rows=64)
+"""The point run's fast options (AgentConfig): the PointNet in bfloat16, no target PointNet
+(DrQ-v2), the encoder's gradient from 64 random rows of each batch."""
 POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
-                  "fp32 eager, amax pool (before)": dict(precision="fp32", compile=False, amax=True)}
+                  "fp32 eager, amax pool (before 2026-12-24)": dict(precision="fp32", compile=False, amax=True),
+                  "fast options (bf16 PointNet, no target PointNet, 64 gradient rows)":
+                      dict(precision="fp32", compile=False, **POINT_FAST)}
 
 
 def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:
@@ -136,12 +142,12 @@ def points_main(args) -> None:
             total_s = args.steps / run(None, args.steps, agent, args.obs)
             rates[name].append((args.steps - POINT_WARMUP) / (total_s - warm_s))
     med = {k: statistics.median(v) for k, v in rates.items()}
-    base = med["fp32 eager, amax pool (before)"]
+    base = med["fp32 eager"]
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {args.threads}"
     print(f"{machine}; obs {args.obs}, CSAC from scratch, UTD 1, {args.steps - POINT_WARMUP} updating env steps per "
           f"run after {POINT_WARMUP} random ones ({POINT_WARMUP / warm_s:.1f} env steps/s), medians of "
           f"{args.repeats} interleaved repeats")
-    print("| path | env steps/s, updating | vs before |\n|---|---|---|")
+    print("| path | env steps/s, updating | vs fp32 eager (the default) |\n|---|---|---|")
     for k, v in med.items():
         print(f"| {k} | {v:.2f} | {v / base:.2f}x |")
     if args.json:

@@ -286,3 +286,78 @@ def test_cost_smoothing_reads_the_cost_near_the_mean_without_charging_the_spread
     assert cost_losses[1] != pytest.approx(cost_losses[2], rel=1e-6)
     with pytest.raises(ValueError, match="cost_smoothing"):
         AgentConfig(method="csac", cost_smoothing=0.2)  # the sampled action is noisy already
+
+
+def _point_batch(obs_dim: int, act_dim: int, n: int, batch: int, points=(12, 5)):
+    rng = np.random.default_rng(0)
+    buf = ReplayBuffer(n, obs_dim, act_dim, points)
+    cloud = lambda: (rng.normal(size=obs_dim), rng.normal(size=points).astype(np.float32),  # noqa: E731
+                     rng.uniform(size=points[0]) > 0.2)
+    for _ in range(n):
+        buf.add(cloud(), rng.uniform(-1, 1, act_dim), rng.normal(), abs(rng.normal()) * 0.1, cloud(), False)
+    return buf.sample(batch, np.random.default_rng(1))
+
+
+def test_encoder_grad_rows_keeps_every_value_and_estimates_the_encoder_gradient_without_bias():
+    """encoder_grad_rows (issue 11): the features are the full pass's, and the encoder's
+    gradient is B / rows times that of the chosen rows, so its mean over the random subsets is
+    the full batch's gradient."""
+    b = _point_batch(4, 2, 64, 16)
+    torch.manual_seed(0)
+    agent = Agent(4, 2, AgentConfig(method="sac"), points_shape=(12, 5))
+    weight = torch.randn(16, agent.encoder.feature_dim + 4)
+
+    def grad(rows):
+        agent.encoder.zero_grad(set_to_none=True)
+        f = agent._update_features(b.obs, b.points, b.mask, agent.encoder, rows)
+        (f * weight).sum().backward()
+        return f.detach(), torch.cat([p.grad.flatten() for p in agent.encoder.parameters()])
+
+    f_all, g_all = grad(None)
+    torch.manual_seed(1)
+    f_4, g_4 = grad(4)
+    assert torch.allclose(f_4, f_all, atol=1e-5)  # the same values, in the batch's order
+    torch.manual_seed(1)
+    keep = torch.randperm(16)[:4]
+    agent.encoder.zero_grad(set_to_none=True)
+    (agent._features(b.obs[keep], b.points[keep], b.mask[keep], agent.encoder) * weight[keep]).sum().backward()
+    by_hand = 4.0 * torch.cat([p.grad.flatten() for p in agent.encoder.parameters()])
+    assert torch.allclose(g_4, by_hand, rtol=1e-4, atol=1e-5)
+    assert not torch.allclose(g_4, g_all, rtol=1e-2)  # a subset's estimate, not the full gradient
+    mean = torch.stack([grad(4)[1] for _ in range(400)]).mean(0)
+    assert torch.nn.functional.cosine_similarity(mean, g_all, dim=0) > 0.95
+
+
+def test_without_a_target_encoder_the_online_one_reads_the_next_clouds():
+    """target_encoder False (issue 11, DrQ-v2): no target PointNet, none in the Polyak list, a
+    checkpoint round trip, and an update that trains the online encoder."""
+    b = _point_batch(4, 2, 64, 16)
+    cfg = AgentConfig(method="csac", target_encoder=False, encoder_grad_rows=8, encoder_precision="bf16")
+    agent = Agent(4, 2, cfg, points_shape=(12, 5))
+    assert agent.encoder_target is None
+    assert not any(p is q for p in agent._online for q in agent.encoder.parameters())
+    before = [p.detach().clone() for p in agent.encoder.parameters()]
+    out = agent.update(b, 0)
+    assert all(np.isfinite(out[k]) for k in ("loss_reward_critic", "loss_cost_critic", "loss_actor"))
+    assert any(not torch.equal(p, q) for p, q in zip(before, agent.encoder.parameters()))
+    other = Agent(4, 2, cfg, points_shape=(12, 5))
+    other.load_state_dict(agent.state_dict())
+    assert all(torch.equal(p, q) for p, q in zip(other.encoder.parameters(), agent.encoder.parameters()))
+    with pytest.raises(ValueError, match="encoder_grad_rows"):
+        AgentConfig(encoder_grad_rows=0)
+
+
+def test_encoder_bf16_runs_the_pointnet_in_bfloat16_and_the_heads_in_float32():
+    """encoder_precision 'bf16': the feature is within bfloat16's rounding of float32's and
+    comes out in float32; the critics' losses stay close to the float32 update's."""
+    b = _point_batch(4, 2, 300, 256)
+    out = {}
+    for prec in ("fp32", "bf16"):
+        torch.manual_seed(0)
+        agent = Agent(4, 2, AgentConfig(method="csac", encoder_precision=prec), points_shape=(12, 5))
+        f = agent._update_features(b.obs, b.points, b.mask, agent.encoder)
+        assert f.dtype == torch.float32
+        out[prec] = (f.detach(), agent.update(b, 0)["loss_reward_critic"])
+    err = (out["bf16"][0] - out["fp32"][0]).abs().max() / out["fp32"][0].abs().max()
+    assert 0 < err < 0.03
+    assert abs(out["bf16"][1] - out["fp32"][1]) <= 0.03 * abs(out["fp32"][1]) + 1e-3

@@ -8,6 +8,7 @@ An update reads top to bottom: critics (reward twins, Eq. 21, 23), cost critics 
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 from dataclasses import asdict
@@ -47,7 +48,8 @@ class Agent:
         self.actor = Actor(feat, act_dim, cfg.hidden, cfg.layer_norm).to(self.device)
         self.critic = EnsembleCritic(feat, act_dim, members, cfg.hidden, cfg.layer_norm).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.encoder_target = copy.deepcopy(self.encoder).requires_grad_(False) if self.encoder else None
+        self.encoder_target = (copy.deepcopy(self.encoder).requires_grad_(False)
+                               if self.encoder is not None and cfg.target_encoder else None)
         critic_params = list(self.critic.parameters()) + (list(self.encoder.parameters()) if self.encoder else [])
         # one fused kernel per step (2.4x faster than foreach's multi-tensor ops on the
         # critic ensemble here, the same Adam); foreach where fused is not built
@@ -71,11 +73,13 @@ class Agent:
         self._actor_fwd = fwd(self.actor.forward)
         self._actor_mean_fwd = fwd(self.actor.sample_with_mean)
         self._encoder_fwd = fwd(self.encoder.forward) if self.encoder else None
-        self._encoder_target_fwd = fwd(self.encoder_target.forward) if self.encoder else None
-        self._online = [p for p in self.critic.parameters()] + ([p for p in self.encoder.parameters()]
-                                                                if self.encoder else [])
-        self._target = [p for p in self.critic_target.parameters()] + ([p for p in self.encoder_target.parameters()]
-                                                                       if self.encoder else [])
+        # without a target encoder the online one reads s' for the critic target too (DrQ-v2)
+        self._encoder_target_fwd = (fwd(self.encoder_target.forward) if self.encoder_target is not None
+                                    else self._encoder_fwd)
+        self._online = list(self.critic.parameters()) + (list(self.encoder.parameters())
+                                                         if self.encoder_target is not None else [])
+        self._target = list(self.critic_target.parameters()) + (list(self.encoder_target.parameters())
+                                                                if self.encoder_target is not None else [])
 
     # ------------------------------------------------------------------ features
     def _features(self, obs, points, mask, enc) -> torch.Tensor:
@@ -84,6 +88,29 @@ class Agent:
         if self.encoder is None:
             return obs
         return torch.cat([enc(points, mask), obs], dim=-1)
+
+    def _update_features(self, obs, points, mask, enc, grad_rows: int | None = None) -> torch.Tensor:
+        """``_features`` inside the update: the encoder under AgentConfig.encoder_precision, and
+        with ``grad_rows`` its graph kept for that many random rows only (the rest computed
+        without one; every value as the full pass's, the encoder's gradient scaled by B / rows)."""
+        if self.encoder is None:
+            return obs
+        bf16 = self.cfg.encoder_precision == "bf16"  # else as the update's own precision
+        with torch.autocast(self.device.type, dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+            n = points.shape[0]
+            if grad_rows is None or grad_rows >= n or not torch.is_grad_enabled():
+                f = enc(points, mask).float()
+            else:
+                # a random subset: a batch's first rows may be all demonstrations (symmetric sampling)
+                order = torch.randperm(n, device=points.device)
+                keep, rest = order[:grad_rows], order[grad_rows:]
+                rows = lambda i: (points[i], None if mask is None else mask[i])  # noqa: E731
+                with torch.no_grad():
+                    f_rest = enc(*rows(rest)).float()
+                f_keep, k = enc(*rows(keep)).float(), n / grad_rows
+                f_keep = f_keep * k - (f_keep * (k - 1)).detach()  # the same value, k times the gradient
+                f = torch.cat([f_keep, f_rest])[torch.argsort(order)]
+        return torch.cat([f, obs], dim=-1)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, points: np.ndarray | None = None, mask: np.ndarray | None = None,
@@ -121,13 +148,14 @@ class Agent:
     def _update(self, b: Batch, step: int, actor: bool, n_demo: int) -> dict[str, float]:
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         reward = b.reward - cfg.penalty_weight * b.cost if cfg.method == "sac-penalty" else b.reward
-        feat = self._features(b.obs, b.points, b.mask, self._encoder_fwd)
+        feat = self._update_features(b.obs, b.points, b.mask, self._encoder_fwd, cfg.encoder_grad_rows)
 
         # --- critics (reward twins, Eq. 21/23) and cost critics (Eq. 22/24), one ensemble
         mean_cost = cfg.method == "csac" and cfg.cost_action == "mean"
         with torch.no_grad():
-            next_feat = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_target_fwd)
-            next_feat_pi = self._features(b.next_obs, b.next_points, b.next_mask, self._encoder_fwd)
+            next_feat_pi = self._update_features(b.next_obs, b.next_points, b.next_mask, self._encoder_fwd)
+            next_feat = (self._update_features(b.next_obs, b.next_points, b.next_mask, self._encoder_target_fwd)
+                         if self.encoder_target is not None else next_feat_pi)
             if mean_cost:
                 next_act, next_logp, next_mean = self._actor_mean_fwd(next_feat_pi)
             else:
@@ -219,7 +247,7 @@ class Agent:
         return dict(config=asdict(self.cfg), actor=self.actor.state_dict(), critic=self.critic.state_dict(),
                     critic_target=self.critic_target.state_dict(),
                     encoder=self.encoder.state_dict() if self.encoder else None,
-                    encoder_target=self.encoder_target.state_dict() if self.encoder else None,
+                    encoder_target=self.encoder_target.state_dict() if self.encoder_target is not None else None,
                     actor_opt=self.actor_opt.state_dict(), critic_opt=self.critic_opt.state_dict(),
                     alpha_opt=self.alpha_opt.state_dict(), log_alpha=self.log_alpha.detach().cpu(),
                     multiplier=self.multiplier.state_dict(), episode_cost=self.episode_cost,
@@ -251,7 +279,8 @@ class Agent:
         self.critic_target.load_state_dict(state["critic_target"])
         if self.encoder is not None:
             self.encoder.load_state_dict(state["encoder"])
-            self.encoder_target.load_state_dict(state["encoder_target"])
+            if self.encoder_target is not None:
+                self.encoder_target.load_state_dict(state["encoder_target"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.alpha_opt.load_state_dict(state["alpha_opt"])

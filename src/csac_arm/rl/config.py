@@ -138,6 +138,23 @@ class AgentConfig:
     """Point clouds: the PointNet's feature also carries each part class's centroid in the
     tool frame (``perception.pointnet.PointNet``): the handle's offset from the tool, which a
     grasp needs to about a centimetre and a max pool blurs (results/distill, drawer)."""
+    encoder_precision: str = "fp32"
+    """Point clouds: the number format of the PointNet's passes inside the update, 'fp32' or
+    'bf16' (bfloat16 autocast of the encoder; its feature goes on in float32, and the
+    critics and actor follow ``precision``); 'fp32': as ``precision``. Why apart: the encoder holds most of a point
+    run's FLOPs (256 clouds x 160 points per pass), the heads are where bf16 cost the state
+    runs learning (``precision``). 'auto': bf16 on a CPU with native bfloat16."""
+    encoder_grad_rows: int | None = None
+    """Point clouds: how many rows of each batch carry the critic loss's gradient into the
+    PointNet (a random subset; the others' features are computed without a graph). Every
+    row's feature, loss and head gradient are those of the full batch; the encoder's gradient
+    is the subset's, scaled by B / rows: an unbiased estimate of the full batch's. None: every
+    row (the paper's end-to-end update)."""
+    target_encoder: bool = True
+    """Point clouds: a Polyak-averaged target PointNet reads s' for the critic target (as the
+    critic ensemble's own targets do). False: the online PointNet's feature of s' (no graph)
+    serves both the target critic and the actor's a' ~ pi(s'), as in DrQ-v2 (Yarats et al.
+    2021), one pass of the encoder per update fewer."""
     device: str = "cpu"
     """'cpu' or 'cuda' (when available)."""
     precision: str = "fp32"
@@ -173,12 +190,15 @@ class AgentConfig:
             raise ValueError(f"unknown multiplier {self.multiplier!r}; known: dual, pid")
         if self.encoder not in ("auto", "none", "shared"):
             raise ValueError(f"unknown encoder {self.encoder!r}; known: auto, none, shared")
+        if self.encoder_grad_rows is not None and self.encoder_grad_rows < 1:
+            raise ValueError(f"encoder_grad_rows must be None (every row) or >= 1, got {self.encoder_grad_rows}")
         if self.lambda_init < 0 or (self.lambda_max is not None and self.lambda_max < self.lambda_init):
             raise ValueError(f"need lambda_max >= lambda_init >= 0, got {self.lambda_max}, {self.lambda_init}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError(f"need 0 < gamma < 1 and 0 < tau <= 1, got gamma={self.gamma}, tau={self.tau}")
         # derived: the machine's fast path, recorded resolved in the run's config
         object.__setattr__(self, "precision", resolve_precision(self.precision, self.device))
+        object.__setattr__(self, "encoder_precision", resolve_precision(self.encoder_precision, self.device))
         if self.budget is None:  # derived: the paper's schedule in the run's units
             object.__setattr__(self, "budget", PAPER_BUDGET_FRACTIONS if self.budget_in_fractions else PAPER_BUDGET)
 
@@ -404,7 +424,8 @@ class TrainConfig:
 
 
 SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",
-                        "cost_action": "sampled", "cost_smoothing": 0.0}
+                        "cost_action": "sampled", "cost_smoothing": 0.0,
+                        "encoder_precision": "fp32", "encoder_grad_rows": None, "target_encoder": True}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": "", "estimator": "",

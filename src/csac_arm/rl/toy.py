@@ -31,3 +31,41 @@ class TradeoffCMDP(gym.Env):
     def optimum(theta: float) -> float:
         """The constrained optimal return."""
         return float(np.sqrt(min(theta, 1.0)))
+
+
+class PointPendulum(gym.Wrapper):
+    """Pendulum-v1 seen as a point cloud, to check that an end-to-end PointNet learns: the
+    rod is ``n_points`` points from the pivot to the tip (xyz, z = 0, in metres of a 1 m rod,
+    with ``jitter`` Gaussian noise, in random order, one part class), and the flat observation
+    holds only the angular velocity. The angle, which the task needs, is in the points alone.
+    Reward as Pendulum-v1's; cost 0 (the algorithms' mechanics, not the constraint)."""
+
+    def __init__(self, n_points: int = 32, jitter: float = 0.01):
+        super().__init__(gym.make("Pendulum-v1"))
+        self.n_points, self.jitter = n_points, jitter
+        self.observation_space = spaces.Dict(
+            points=spaces.Box(-2.0, 2.0, shape=(n_points, 4), dtype=np.float32),
+            part_present=spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
+            velocity=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+        self._rng = np.random.default_rng()
+
+    def _observe(self, obs: np.ndarray) -> dict:
+        cos, sin, thdot = (float(v) for v in obs)
+        r = self._rng.uniform(0.0, 1.0, self.n_points)
+        xyz = np.stack([r * sin, r * cos, np.zeros_like(r)], axis=1)
+        xyz += self._rng.normal(0.0, self.jitter, xyz.shape)
+        pts = np.concatenate([xyz, np.ones((self.n_points, 1))], axis=1).astype(np.float32)
+        return dict(points=pts, part_present=np.ones(1, np.float32), velocity=np.array([thdot / 8.0], np.float32))
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        return self._observe(obs), info
+
+    def step(self, action):
+        obs, reward, term, trunc, info = self.env.step(action)
+        return self._observe(obs), reward, term, trunc, {**info, "cost": 0.0}
+
+
+gym.register("PointPendulum-v1", entry_point=PointPendulum, max_episode_steps=None)
