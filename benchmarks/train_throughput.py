@@ -15,11 +15,11 @@ steady rate a user sees in a long run; the compile time itself is printed too.
 ``--obs points-gt`` (or ``points``) measures an end-to-end point-cloud run instead: CSAC from
 scratch on open-drawer (no demonstrations: random actions and no updates for the first 300
 steps, then UTD 1 at batch 256, the PointNet trained by the critic loss; no periodic
-evaluation), float32 eager (the default), with the PointNet's pass as it was before
-2026-12-24 (``pointnet_update.AmaxPointNet``), and with the fast options ``POINT_FAST``, side
-by side; the rate is the updating phase's.
+evaluation), the paths of ``POINT_VARIANTS`` side by side (``--point-variants`` picks some);
+the rate is the updating phase's.
 
-    .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 450 --repeats 2 --threads 1
+    .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 450 --repeats 2 --threads 1 \
+        [--point-variants amax bf16-encoder fast]
 """
 
 from __future__ import annotations
@@ -54,9 +54,11 @@ POINT_FAST = dict(encoder_precision="bf16", target_encoder=False, encoder_grad_r
 """The point run's fast options (AgentConfig): the PointNet in bfloat16, no target PointNet
 (DrQ-v2), the encoder's gradient from 64 random rows of each batch."""
 POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
-                  "fp32 eager, amax pool (before 2026-12-24)": dict(precision="fp32", compile=False, amax=True),
-                  "fast options (bf16 PointNet, no target PointNet, 64 gradient rows)":
-                      dict(precision="fp32", compile=False, **POINT_FAST)}
+                  "amax": dict(precision="fp32", compile=False, amax=True),
+                  "bf16-encoder": dict(precision="fp32", compile=False, encoder_precision="bf16"),
+                  "fast": dict(precision="fp32", compile=False, **POINT_FAST)}
+"""The point run's paths: float32 eager (the default), its PointNet pool as before 2026-12-24
+('amax'), the PointNet in bfloat16, and all of POINT_FAST."""
 
 
 def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:
@@ -90,6 +92,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", default=None)
     ap.add_argument("--obs", choices=("state", "points-gt", "points"), default="state")
+    ap.add_argument("--point-variants", nargs="+", choices=list(POINT_VARIANTS), default=list(POINT_VARIANTS),
+                    help="--obs points*: the paths to time beside 'fp32 eager'")
     ap.add_argument("--cost-action", choices=COST_ACTIONS, default="sampled",
                     help="the state run's AgentConfig.cost_action ('mean' with cost_smoothing 0.2: the shipped recipes')")
     args = ap.parse_args()
@@ -136,9 +140,10 @@ def points_main(args) -> None:
     if args.steps <= POINT_WARMUP:
         raise SystemExit(f"--steps must exceed the {POINT_WARMUP} warm-up steps of a point-cloud run")
     warm_s = POINT_WARMUP / run(None, POINT_WARMUP, POINT_VARIANTS["fp32 eager"], args.obs)
-    rates = {k: [] for k in POINT_VARIANTS}
+    variants = {k: POINT_VARIANTS[k] for k in dict.fromkeys(["fp32 eager", *args.point_variants])}
+    rates = {k: [] for k in variants}
     for _ in range(args.repeats):
-        for name, agent in POINT_VARIANTS.items():
+        for name, agent in variants.items():
             total_s = args.steps / run(None, args.steps, agent, args.obs)
             rates[name].append((args.steps - POINT_WARMUP) / (total_s - warm_s))
     med = {k: statistics.median(v) for k, v in rates.items()}

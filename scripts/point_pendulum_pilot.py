@@ -2,9 +2,9 @@
 
 SAC on ``PointPendulum-v1`` (``rl/toy.py``: Pendulum whose angle is seen only through a
 point cloud of the rod), each variant and seed a full Trainer run with periodic evaluation,
-one after another in this process; the curves (eval return over env steps, per variant and
-seed) and the wall time go to ``--out``/curves.csv and summary.json. Re-running skips the
-runs already in the summary.
+one after another in this process. The curves (eval return over env steps, per variant and
+seed) and each run's wall time go to ``--out``/curves.csv and summary.json. Re-running skips
+the runs already in the summary, and resumes one left in ``--out``/runs.
 
     .venv/bin/python scripts/point_pendulum_pilot.py --out results/pilots/point-fast --seeds 0 1 2 --steps 10000
 """
@@ -18,7 +18,6 @@ import os
 import shutil
 import statistics
 import sys
-import time
 
 import torch
 
@@ -29,22 +28,19 @@ from csac_arm.common.io import atomic_write_csv, atomic_write_json  # noqa: E402
 from csac_arm.rl.config import AgentConfig, TrainConfig  # noqa: E402
 from csac_arm.rl.trainer import Trainer  # noqa: E402
 
-VARIANTS = {"default": {}, "fast": POINT_FAST}
+VARIANTS = {"default": {}, "fast": POINT_FAST, "bf16 encoder": dict(encoder_precision="bf16")}
 
 
 def one_run(variant: str, seed: int, steps: int, work: str) -> dict:
     cfg = TrainConfig(task="csac_arm.rl.toy:PointPendulum-v1", obs="points-gt", steps=steps, start_steps=1000,
                       update_after=1000, eval_every=1000, eval_episodes=5, checkpoint_every=10**9,
                       save_buffer=False, seed=seed, agent=AgentConfig(method="sac", **VARIANTS[variant]))
-    out = os.path.join(work, f"{variant}-s{seed}")
-    shutil.rmtree(out, ignore_errors=True)
-    t = Trainer(cfg, out, progress=False)
-    t0 = time.perf_counter()
-    t.train()
-    wall = time.perf_counter() - t0
+    out = os.path.join(work, f"{variant.replace(' ', '-')}-s{seed}")
+    Trainer(cfg, out, progress=False).train()  # a finished or interrupted run in ``out`` resumes
     with open(os.path.join(out, "progress.csv")) as f:
-        evals = [(int(r["step"]), float(r["ret"])) for r in csv.DictReader(f) if r["kind"] == "eval"]
-    return dict(variant=variant, seed=seed, steps=steps, wall_s=wall, evals=evals)
+        rows = list(csv.DictReader(f))
+    evals = [(int(r["step"]), float(r["eval_ret"])) for r in rows if r["kind"] == "eval"]
+    return dict(variant=variant, seed=seed, steps=steps, wall_s=float(rows[-1]["wall_s"]), evals=evals)
 
 
 def main() -> None:

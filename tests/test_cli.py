@@ -2,6 +2,7 @@ import json
 
 import imageio.v2 as imageio
 import pytest
+import torch
 
 from csac_arm.cli import main
 
@@ -66,3 +67,19 @@ def test_evaluate_names_its_default_output_by_every_condition():
     assert len(paths) == 5, "one condition's result must not overwrite another's"
     shipped = default_eval_path(str(POLICIES_DIR / "open-door.pt"), "test", (), plain, False)
     assert shipped == "runs/eval/open-door-eval-test.json"  # not into the installed package
+
+
+def test_train_takes_the_point_runs_fast_options(tmp_path):
+    """--encoder-precision, --encoder-grad-rows and --no-target-encoder reach the run's saved
+    AgentConfig; an end-to-end PointNet run (PointPendulum-v1: Pendulum seen as a point cloud)
+    trains with them."""
+    run = tmp_path / "run"
+    assert main(["train", "--task", "csac_arm.rl.toy:PointPendulum-v1", "--obs", "points-gt", "--method", "sac",
+                 "--steps", "300", "--start-steps", "260", "--update-after", "260", "--eval-every", "0",
+                 "--encoder-precision", "bf16", "--encoder-grad-rows", "32", "--no-target-encoder",
+                 "--out", str(run)]) == 0
+    agent = json.loads((run / "config.json").read_text())["config"]["agent"]
+    assert (agent["encoder"], agent["encoder_precision"], agent["encoder_grad_rows"], agent["target_encoder"]) == \
+        ("shared", "bf16", 32, False)
+    ckpt = torch.load(run / "checkpoint.pt", weights_only=False)
+    assert ckpt["agent"]["encoder"] is not None and ckpt["agent"]["encoder_target"] is None

@@ -64,6 +64,8 @@ def cmd_train(args) -> int:
                         budget_in_fractions=args.budget_fractions, bc_weight=args.bc_weight,
                         lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate,
                         **({} if args.precision is None else {"precision": args.precision}),
+                        encoder_precision=args.encoder_precision, encoder_grad_rows=args.encoder_grad_rows,
+                        target_encoder=not args.no_target_encoder,
                         compile={"auto": None, "on": True, "off": False}[args.compile])
     cfg = TrainConfig(task=args.task, obs=args.obs, obs_version=args.obs_version, control_mode=args.control_mode,
                       steps=args.steps, seed=args.seed, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
@@ -220,6 +222,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "AMX/AVX-512 bf16, else fp32)")
     p.add_argument("--compile", choices=("auto", "on", "off"), default="auto",
                    help="torch.compile the update's forward passes (auto: on for runs of at least 20k steps)")
+    p.add_argument("--encoder-precision", choices=("auto", "bf16", "fp32"), default="fp32",
+                   help="point clouds: the PointNet's passes in the update (bf16: bfloat16 autocast of the encoder "
+                        "alone)")
+    p.add_argument("--encoder-grad-rows", type=int, default=None,
+                   help="point clouds: the encoder's gradient from this many random rows of each batch (default: all)")
+    p.add_argument("--no-target-encoder", action="store_true",
+                   help="point clouds: no target PointNet; the online one reads s' (DrQ-v2)")
     p.add_argument("--multiplier", default="dual", choices=["dual", "pid"])
     p.add_argument("--budget-fractions", action="store_true",
                    help="place the paper's theta steps at the same fractions of this run's length")
