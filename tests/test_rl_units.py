@@ -345,6 +345,8 @@ def test_without_a_target_encoder_the_online_one_reads_the_next_clouds():
     assert all(torch.equal(p, q) for p, q in zip(other.encoder.parameters(), agent.encoder.parameters()))
     with pytest.raises(ValueError, match="encoder_grad_rows"):
         AgentConfig(encoder_grad_rows=0)
+    with pytest.raises(ValueError, match="target_encoder act on the agent's own PointNet"):
+        Agent(4, 2, AgentConfig(target_encoder=False))  # a flat observation: nothing to encode
 
 
 def test_encoder_bf16_runs_the_pointnet_in_bfloat16_and_the_heads_in_float32():

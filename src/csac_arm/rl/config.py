@@ -139,11 +139,12 @@ class AgentConfig:
     tool frame (``perception.pointnet.PointNet``): the handle's offset from the tool, which a
     grasp needs to about a centimetre and a max pool blurs (results/distill, drawer)."""
     encoder_precision: str = "fp32"
-    """Point clouds: the number format of the PointNet's passes inside the update, 'fp32' or
-    'bf16' (bfloat16 autocast of the encoder; its feature goes on in float32, and the
-    critics and actor follow ``precision``); 'fp32': as ``precision``. Why apart: the encoder holds most of a point
-    run's FLOPs (256 clouds x 160 points per pass), the heads are where bf16 cost the state
-    runs learning (``precision``). 'auto': bf16 on a CPU with native bfloat16."""
+    """Point clouds: the number format of the PointNet's passes inside the update. 'bf16':
+    bfloat16 autocast of the encoder, its feature going on in float32; 'fp32': as
+    ``precision``; 'auto': bf16 on a CPU with native bfloat16. The critics and actor follow
+    ``precision``. Why apart: the encoder holds most of a point run's FLOPs (256 clouds x 160
+    points per pass), and the heads are where bf16 cost the state runs learning; the bf16
+    encoder learned the float32 curve (results/pilots/point-fast)."""
     encoder_grad_rows: int | None = None
     """Point clouds: how many rows of each batch carry the critic loss's gradient into the
     PointNet (a random subset; the others' features are computed without a graph). Every
@@ -208,6 +209,12 @@ class AgentConfig:
         if self.point_centroids and not has_points:
             raise ValueError("point_centroids needs point-cloud observations read by the agent's own PointNet "
                              "(obs 'points' or 'points-gt')")
+        point_only = dict(encoder_precision=("fp32", self.precision), encoder_grad_rows=(None,),
+                          target_encoder=(True,))
+        set_ = [k for k, ok in point_only.items() if getattr(self, k) not in ok]
+        if set_ and not has_points:
+            raise ValueError(f"{', '.join(set_)} act on the agent's own PointNet: they need point-cloud observations "
+                             "(obs 'points' or 'points-gt', without an estimator)")
         if self.encoder == "auto":
             return replace(self, encoder="shared" if has_points else "none")
         if has_points and self.encoder == "none":
