@@ -42,7 +42,7 @@ from update_speed import RECIPE_COST_SIDE  # noqa: E402  (this folder's)
 import csac_arm.rl.agent as agent_module  # noqa: E402
 from csac_arm.common.io import atomic_write_json  # noqa: E402
 from csac_arm.common.precision import cpu_has_bf16  # noqa: E402
-from csac_arm.rl.config import COST_ACTIONS, AgentConfig, TrainConfig  # noqa: E402
+from csac_arm.rl.config import COST_ACTIONS, POINT_FAST_OPTIONS, AgentConfig, TrainConfig  # noqa: E402
 from csac_arm.rl.demos import write_demos  # noqa: E402
 from csac_arm.rl.env_factory import make_env_for  # noqa: E402
 from csac_arm.rl.trainer import Trainer  # noqa: E402
@@ -50,15 +50,12 @@ from csac_arm.rl.trainer import Trainer  # noqa: E402
 VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False), "fp32 compiled": dict(precision="fp32", compile=True)}
 BF16_VARIANTS = {"bf16 compiled": dict(precision="bf16", compile=True)}  # timed only on a CPU with native bf16
 POINT_WARMUP = 300  # > the batch size (256): updates need that many transitions
-POINT_FAST = dict(encoder_precision="bf16", target_encoder=False, encoder_grad_rows=64)
-"""The point run's fast options (AgentConfig): the PointNet in bfloat16, no target PointNet
-(DrQ-v2), the encoder's gradient from 64 random rows of each batch."""
 POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
                   "amax": dict(precision="fp32", compile=False, amax=True),
                   "bf16-encoder": dict(precision="fp32", compile=False, encoder_precision="bf16"),
-                  "fast": dict(precision="fp32", compile=False, **POINT_FAST)}
+                  "fast": dict(precision="fp32", compile=False, **POINT_FAST_OPTIONS)}
 """The point run's paths: float32 eager (the default), its PointNet pool as before 2026-12-24
-('amax'), the PointNet in bfloat16, and all of POINT_FAST."""
+('amax'), the PointNet in bfloat16, and all three fast options (``POINT_FAST_OPTIONS``)."""
 
 
 def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:

@@ -17,18 +17,14 @@ import json
 import os
 import shutil
 import statistics
-import sys
 
 import torch
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "benchmarks"))
-from train_throughput import POINT_FAST  # noqa: E402  (the fast options, one definition)
+from csac_arm.common.io import atomic_write_csv, atomic_write_json
+from csac_arm.rl.config import POINT_FAST_OPTIONS, AgentConfig, TrainConfig
+from csac_arm.rl.trainer import Trainer
 
-from csac_arm.common.io import atomic_write_csv, atomic_write_json  # noqa: E402
-from csac_arm.rl.config import AgentConfig, TrainConfig  # noqa: E402
-from csac_arm.rl.trainer import Trainer  # noqa: E402
-
-VARIANTS = {"default": {}, "fast": POINT_FAST, "bf16 encoder": dict(encoder_precision="bf16")}
+VARIANTS = {"default": {}, "fast": POINT_FAST_OPTIONS, "bf16 encoder": dict(encoder_precision="bf16")}
 
 
 def one_run(variant: str, seed: int, steps: int, work: str) -> dict:

@@ -430,11 +430,18 @@ class TrainConfig:
         return "sample" if self.train_split == "train" else self.train_split
 
 
+POINT_FAST_OPTIONS = dict(encoder_precision="bf16", target_encoder=False, encoder_grad_rows=64)
+"""The point run's three fast AgentConfig options together, the set that the throughput
+benchmark and the learning pilot measure (BENCHMARKS.md, results/pilots/point-fast: about
+3x the env steps per second of the default, but it learned and lost its policy again on
+PointPendulum-v1; the bf16 encoder alone learned the default's curve)."""
+
 SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",
                         "cost_action": "sampled", "cost_smoothing": 0.0,
                         "encoder_precision": "fp32", "encoder_grad_rows": None, "target_encoder": True}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
-an unbounded multiplier; a PointNet without part centroids), for files that predate them."""
+an unbounded multiplier; a PointNet without part centroids, trained on every row, with a
+target copy), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": "", "estimator": "",
                       "init_critics": False, "target_noise": 0.0}
 """The same for TrainConfig (version 1's observation; the paper's sampler; no command; the

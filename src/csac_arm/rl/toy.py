@@ -68,4 +68,4 @@ class PointPendulum(gym.Wrapper):
         return self._observe(obs), reward, term, trunc, {**info, "cost": 0.0}
 
 
-gym.register("PointPendulum-v1", entry_point=PointPendulum, max_episode_steps=None)
+gym.register("PointPendulum-v1", entry_point=PointPendulum)  # Pendulum-v1 inside keeps its 200-step limit
