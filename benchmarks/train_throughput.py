@@ -19,7 +19,7 @@ evaluation), the paths of ``POINT_VARIANTS`` side by side (``--point-variants`` 
 the rate is the updating phase's.
 
     .venv/bin/python benchmarks/train_throughput.py --obs points-gt --steps 450 --repeats 2 --threads 1 \
-        [--point-variants amax bf16-encoder fast]
+        [--point-variants amax bf16-encoder fast frozen]
 """
 
 from __future__ import annotations
@@ -53,9 +53,13 @@ POINT_WARMUP = 300  # > the batch size (256): updates need that many transitions
 POINT_VARIANTS = {"fp32 eager": dict(precision="fp32", compile=False),
                   "amax": dict(precision="fp32", compile=False, amax=True),
                   "bf16-encoder": dict(precision="fp32", compile=False, encoder_precision="bf16"),
-                  "fast": dict(precision="fp32", compile=False, **POINT_FAST_OPTIONS)}
+                  "fast": dict(precision="fp32", compile=False, **POINT_FAST_OPTIONS),
+                  "frozen": dict(precision="fp32", compile=False, encoder_precision="bf16",
+                                 encoder_freeze_step=POINT_WARMUP)}
 """The point run's paths: float32 eager (the default), its PointNet pool as before 2026-12-24
-('amax'), the PointNet in bfloat16, and all three fast options (``POINT_FAST_OPTIONS``)."""
+('amax'), the PointNet in bfloat16, all three fast options (``POINT_FAST_OPTIONS``), and the
+PointNet frozen from the first update with stored features (``encoder_freeze_step``, SEER: the
+rate of a run's steps after its freeze)."""
 
 
 def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:

@@ -24,14 +24,18 @@ from csac_arm.common.io import atomic_write_csv, atomic_write_json
 from csac_arm.rl.config import POINT_FAST_OPTIONS, AgentConfig, TrainConfig
 from csac_arm.rl.trainer import Trainer
 
-VARIANTS = {"default": {}, "fast": POINT_FAST_OPTIONS, "bf16 encoder": dict(encoder_precision="bf16")}
+VARIANTS = {"default": {}, "fast": POINT_FAST_OPTIONS, "bf16 encoder": dict(encoder_precision="bf16"),
+            # SEER: trained end to end to the step, then frozen with stored features; at 0 the
+            # PointNet never trains (random features), the control for how much the toy needs it
+            "bf16 encoder, frozen at 3k": dict(encoder_precision="bf16", encoder_freeze_step=3000),
+            "bf16 encoder, frozen at 0": dict(encoder_precision="bf16", encoder_freeze_step=0)}
 
 
 def one_run(variant: str, seed: int, steps: int, work: str) -> dict:
     cfg = TrainConfig(task="csac_arm.rl.toy:PointPendulum-v1", obs="points-gt", steps=steps, start_steps=1000,
                       update_after=1000, eval_every=1000, eval_episodes=5, checkpoint_every=10**9,
                       save_buffer=False, seed=seed, agent=AgentConfig(method="sac", **VARIANTS[variant]))
-    out = os.path.join(work, f"{variant.replace(' ', '-')}-s{seed}")
+    out = os.path.join(work, f"{variant.replace(' ', '-').replace(',', '')}-s{seed}")
     Trainer(cfg, out, progress=False).train()  # a finished or interrupted run in ``out`` resumes
     with open(os.path.join(out, "progress.csv")) as f:
         rows = list(csv.DictReader(f))

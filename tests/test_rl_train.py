@@ -265,3 +265,24 @@ def test_a_fork_from_a_snapshot_equals_the_variant_trained_from_the_start(tmp_pa
     assert [r["ret"] for r in ref.rows] == [r["ret"] for r in forked.rows]
     meta = json.loads((tmp_path / "b" / "config.json").read_text())["forked_from"]
     assert meta["at_step"] == 200 and meta["budget"] == [[0.0, 0.2], [300.0, 0.1]]
+
+
+def test_a_point_run_resumes_exactly_after_its_encoder_froze(tmp_path):
+    """encoder_freeze_step (SEER): the run freezes its PointNet at the step, its buffer serves
+    stored features from then on, and a run interrupted after the freeze resumes to the same
+    numbers (the stored features travel in the checkpoint)."""
+    cfg = lambda: TrainConfig(task="open-drawer", obs="points-gt", steps=300, start_steps=100, update_after=100,  # noqa: E731
+                              batch_size=32, checkpoint_every=100, eval_every=0,
+                              agent=AgentConfig(method="csac", hidden=(32, 32), encoder_freeze_step=150))
+    full = Trainer(cfg(), tmp_path / "full", progress=False)
+    full.train()
+    assert full.agent.encoder_frozen and full.buffer.encode is not None and full.buffer.feat_ok[:300].any()
+    part = Trainer(cfg(), tmp_path / "part", progress=False)
+    assert part.train(stop_after=250)["interrupted"]  # last checkpoint: the episode end at step 200
+    resumed = Trainer(cfg(), tmp_path / "part", progress=False)
+    assert resumed.step == 200 and resumed.agent.encoder_frozen and resumed.buffer.feat_ok.any()
+    resumed.train()
+    for a, b in zip([*full.agent.actor.parameters(), *full.agent.encoder.parameters()],
+                    [*resumed.agent.actor.parameters(), *resumed.agent.encoder.parameters()]):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    assert [r["ret"] for r in full.rows] == [r["ret"] for r in resumed.rows]

@@ -363,3 +363,56 @@ def test_encoder_bf16_runs_the_pointnet_in_bfloat16_and_the_heads_in_float32():
     err = (out["bf16"][0] - out["fp32"][0]).abs().max() / out["fp32"][0].abs().max()
     assert 0 < err < 0.03
     assert abs(out["bf16"][1] - out["fp32"][1]) <= 0.03 * abs(out["fp32"][1]) + 1e-3
+
+
+def test_a_frozen_encoder_serves_stored_features_as_its_clouds_would():
+    """encoder_freeze_step (issue 11, SEER): from the freeze on the PointNet and its target stay
+    put, the buffer's stored features are the encoder's of its clouds (re-encoded when a row is
+    overwritten), and an update on them gives the losses of the same update on the clouds."""
+    torch.manual_seed(0)
+    cfg = AgentConfig(method="csac", encoder_freeze_step=5)
+    a, b = Agent(4, 2, cfg, points_shape=(12, 5)), Agent(4, 2, cfg, points_shape=(12, 5))
+    b.load_state_dict(a.state_dict())
+    clouds = _point_batch(4, 2, 64, 16)
+    assert not a.encoder_frozen
+    for agent in (a, b):
+        torch.manual_seed(6)
+        agent.update(clouds, 4)  # before the freeze the encoder trains
+    assert not a.encoder_frozen and any(p.grad is not None for p in a.encoder.parameters())
+    buf = ReplayBuffer(40, 4, 2, (12, 5))
+    rng = np.random.default_rng(3)
+    cloud = lambda: (rng.normal(size=4), rng.normal(size=(12, 5)).astype(np.float32),  # noqa: E731
+                     rng.uniform(size=12) > 0.2)
+    for _ in range(40):
+        buf.add(cloud(), rng.uniform(-1, 1, 2), rng.normal(), 0.1, cloud(), False)
+    idx = np.arange(16)
+    on_clouds = buf.batch(idx)
+    a.freeze_encoder()
+    buf.cache_features(a.encode, a.encoder.feature_dim)
+    stored = buf.batch(idx)
+    assert stored.points is None and stored.feat.shape == (16, a.encoder.feature_dim)
+    torch.testing.assert_close(stored.feat, a.encoder(on_clouds.points, on_clouds.mask), rtol=1e-5, atol=1e-6)
+    buf.add(cloud(), np.zeros(2), 0.0, 0.0, cloud(), False)  # overwrites row 0: its feature is stale now
+    assert not buf.feat_ok[0]
+    row0 = buf.batch(np.array([0]))
+    torch.testing.assert_close(row0.feat, a.encoder(torch.as_tensor(buf.points[:1]), torch.as_tensor(buf.mask[:1])))
+    enc_before = [p.detach().clone() for p in a.encoder.parameters()]
+    torch.manual_seed(7)
+    out_stored = a.update(stored, 10)
+    torch.manual_seed(7)
+    out_clouds = b.update(on_clouds, 10)  # b freezes itself at its first update past step 5
+    assert b.encoder_frozen
+    for k in ("loss_reward_critic", "loss_cost_critic", "loss_actor"):
+        assert out_stored[k] == pytest.approx(out_clouds[k], rel=1e-4, abs=1e-6)
+    assert all(torch.equal(p, q) for p, q in zip(enc_before, a.encoder.parameters()))
+    assert all(torch.equal(p, q) for p, q in zip(a.encoder.parameters(), a.encoder_target.parameters()))
+    assert not any(p is q for p in a._online for q in a.encoder.parameters())
+    other = Agent(4, 2, cfg, points_shape=(12, 5))
+    other.load_state_dict(a.state_dict())
+    assert other.encoder_frozen and not any(p.requires_grad for p in other.encoder.parameters())
+    with pytest.raises(ValueError, match="frozen encoder"):
+        Agent(4, 2, AgentConfig(method="csac"), points_shape=(12, 5)).update(stored, 0)
+    with pytest.raises(ValueError, match="encoder_freeze_step"):
+        AgentConfig(encoder_freeze_step=-1)
+    with pytest.raises(ValueError, match="encoder_freeze_step act on the agent's own PointNet"):
+        Agent(4, 2, AgentConfig(encoder_freeze_step=10))

@@ -65,7 +65,7 @@ def cmd_train(args) -> int:
                         lambda_lr=args.lambda_lr, cost_estimate=args.cost_estimate,
                         **({} if args.precision is None else {"precision": args.precision}),
                         encoder_precision=args.encoder_precision, encoder_grad_rows=args.encoder_grad_rows,
-                        target_encoder=not args.no_target_encoder,
+                        target_encoder=not args.no_target_encoder, encoder_freeze_step=args.encoder_freeze_step,
                         compile={"auto": None, "on": True, "off": False}[args.compile])
     cfg = TrainConfig(task=args.task, obs=args.obs, obs_version=args.obs_version, control_mode=args.control_mode,
                       steps=args.steps, seed=args.seed, eval_every=args.eval_every, eval_episodes=args.eval_episodes,
@@ -229,6 +229,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="point clouds: the encoder's gradient from this many random rows of each batch (default: all)")
     p.add_argument("--no-target-encoder", action="store_true",
                    help="point clouds: no target PointNet; the online one reads s' (DrQ-v2)")
+    p.add_argument("--encoder-freeze-step", type=int, default=None, metavar="STEP",
+                   help="point clouds: freeze the PointNet at this env step and train the heads on stored "
+                        "features from then on (SEER; default: end to end throughout)")
     p.add_argument("--multiplier", default="dual", choices=["dual", "pid"])
     p.add_argument("--budget-fractions", action="store_true",
                    help="place the paper's theta steps at the same fractions of this run's length")

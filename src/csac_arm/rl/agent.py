@@ -76,10 +76,32 @@ class Agent:
         # without a target encoder the online one reads s' for the critic target too (DrQ-v2)
         self._encoder_target_fwd = (fwd(self.encoder_target.forward) if self.encoder_target is not None
                                     else self._encoder_fwd)
-        self._online = list(self.critic.parameters()) + (list(self.encoder.parameters())
-                                                         if self.encoder_target is not None else [])
-        self._target = list(self.critic_target.parameters()) + (list(self.encoder_target.parameters())
-                                                                if self.encoder_target is not None else [])
+        self.encoder_frozen = False  # encoder_freeze_step passed: the PointNet no longer trains
+        self._polyak_lists()
+
+    def _polyak_lists(self) -> None:
+        """The online parameters and their Polyak targets (the target PointNet's while it trains)."""
+        enc = self.encoder_target is not None and not self.encoder_frozen
+        self._online = list(self.critic.parameters()) + (list(self.encoder.parameters()) if enc else [])
+        self._target = list(self.critic_target.parameters()) + (list(self.encoder_target.parameters()) if enc else [])
+
+    def freeze_encoder(self) -> None:
+        """SEER (AgentConfig.encoder_freeze_step): the PointNet stops training, and the target
+        PointNet takes its weights, so that one stored feature per cloud serves s and s' alike."""
+        self.encoder.requires_grad_(False)  # no gradient, so Adam skips it from here on
+        if self.encoder_target is not None:
+            self.encoder_target.load_state_dict(self.encoder.state_dict())
+        self.encoder_frozen = True
+        self._polyak_lists()
+
+    @torch.no_grad()
+    def encode(self, points: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        """(n, N, F) clouds -> (n, feature_dim) float32 PointNet features, as the update computes
+        them (AgentConfig.encoder_precision): what a frozen encoder's replay buffer stores."""
+        t = lambda a: None if a is None else torch.as_tensor(a, device=self.device)  # noqa: E731
+        bf16 = self.cfg.encoder_precision == "bf16" or self.cfg.precision == "bf16"
+        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=bf16):
+            return self.encoder(t(points), t(mask)).float().cpu().numpy()
 
     # ------------------------------------------------------------------ features
     def _features(self, obs, points, mask, enc) -> torch.Tensor:
@@ -89,12 +111,18 @@ class Agent:
             return obs
         return torch.cat([enc(points, mask), obs], dim=-1)
 
-    def _update_features(self, obs, points, mask, enc, grad_rows: int | None = None) -> torch.Tensor:
+    def _update_features(self, obs, points, mask, enc, grad_rows: int | None = None,
+                         stored: torch.Tensor | None = None) -> torch.Tensor:
         """``_features`` inside the update: the encoder under AgentConfig.encoder_precision, and
         with ``grad_rows`` its graph kept for that many random rows only (the rest computed
-        without one; every value as the full pass's, the encoder's gradient scaled by B / rows)."""
+        without one; every value as the full pass's, the encoder's gradient scaled by B / rows).
+        ``stored``: the frozen encoder's features from the replay buffer, used as they are."""
         if self.encoder is None:
             return obs
+        if stored is not None:
+            if not self.encoder_frozen:
+                raise ValueError("a batch of stored PointNet features needs a frozen encoder (encoder_freeze_step)")
+            return torch.cat([stored, obs], dim=-1)
         bf16 = self.cfg.encoder_precision == "bf16"  # else as the update's own precision
         with torch.autocast(self.device.type, dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
             n = points.shape[0]
@@ -142,20 +170,25 @@ class Agent:
         """One gradient step of every part on batch ``b``; ``actor=False`` updates the critics
         (and their targets) only. The first ``n_demo`` rows are demonstrations (for bc_weight).
         With precision 'bf16' the forward passes run under bfloat16 autocast (see AgentConfig)."""
+        freeze = self.cfg.encoder_freeze_step
+        if freeze is not None and step >= freeze and not self.encoder_frozen:
+            self.freeze_encoder()
         with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.cfg.precision == "bf16"):
             return self._update(b, step, actor, n_demo)
 
     def _update(self, b: Batch, step: int, actor: bool, n_demo: int) -> dict[str, float]:
         cfg, alpha = self.cfg, self.log_alpha.exp().detach()
         reward = b.reward - cfg.penalty_weight * b.cost if cfg.method == "sac-penalty" else b.reward
-        feat = self._update_features(b.obs, b.points, b.mask, self._encoder_fwd, cfg.encoder_grad_rows)
+        feat = self._update_features(b.obs, b.points, b.mask, self._encoder_fwd, cfg.encoder_grad_rows, b.feat)
 
         # --- critics (reward twins, Eq. 21/23) and cost critics (Eq. 22/24), one ensemble
         mean_cost = cfg.method == "csac" and cfg.cost_action == "mean"
         with torch.no_grad():
-            next_feat_pi = self._update_features(b.next_obs, b.next_points, b.next_mask, self._encoder_fwd)
+            next_feat_pi = self._update_features(b.next_obs, b.next_points, b.next_mask, self._encoder_fwd,
+                                                 stored=b.next_feat)
+            # a frozen target PointNet has the online one's weights (freeze_encoder)
             next_feat = (self._update_features(b.next_obs, b.next_points, b.next_mask, self._encoder_target_fwd)
-                         if self.encoder_target is not None else next_feat_pi)
+                         if self.encoder_target is not None and not self.encoder_frozen else next_feat_pi)
             if mean_cost:
                 next_act, next_logp, next_mean = self._actor_mean_fwd(next_feat_pi)
             else:
@@ -251,7 +284,7 @@ class Agent:
                     actor_opt=self.actor_opt.state_dict(), critic_opt=self.critic_opt.state_dict(),
                     alpha_opt=self.alpha_opt.state_dict(), log_alpha=self.log_alpha.detach().cpu(),
                     multiplier=self.multiplier.state_dict(), episode_cost=self.episode_cost,
-                    deterministic_cost=self.deterministic_cost)
+                    deterministic_cost=self.deterministic_cost, encoder_frozen=self.encoder_frozen)
 
     def load_values(self, state: dict) -> None:
         """The critics (and targets), temperature and multiplier value of another run's agent
@@ -289,6 +322,8 @@ class Agent:
         self.multiplier.load_state_dict(state["multiplier"])
         self.episode_cost = state["episode_cost"]
         self.deterministic_cost = state.get("deterministic_cost", float("nan"))
+        if state.get("encoder_frozen"):
+            self.freeze_encoder()
 
 
 __all__ = ["Agent", "AgentConfig", "DivergenceError", "METHODS"]

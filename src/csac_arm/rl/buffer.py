@@ -29,6 +29,8 @@ class Batch(NamedTuple):
     mask: torch.Tensor | None = None  # (B, N) bool
     next_points: torch.Tensor | None = None
     next_mask: torch.Tensor | None = None
+    feat: torch.Tensor | None = None  # (B, F) stored PointNet features (ReplayBuffer.cache_features), not points
+    next_feat: torch.Tensor | None = None
 
 
 class ObsAdapter:
@@ -56,6 +58,10 @@ class ObsAdapter:
         return vec, np.asarray(obs["points"], dtype=np.float32), np.repeat(obs["part_present"] > 0.5, self.per_part)
 
 
+FEATURE_KEYS = ("feat", "next_feat", "feat_ok")
+"""A caching buffer's (``cache_features``) arrays of stored features."""
+
+
 class ReplayBuffer:
     def __init__(self, capacity: int, obs_dim: int, act_dim: int, points_shape: tuple[int, int] | None = None):
         if capacity <= 0:
@@ -69,6 +75,27 @@ class ReplayBuffer:
         if points_shape is not None:
             self.points, self.next_points = np.zeros((capacity, *points_shape), f), np.zeros((capacity, *points_shape), f)
             self.mask, self.next_mask = np.zeros((capacity, points_shape[0]), bool), np.zeros((capacity, points_shape[0]), bool)
+        self.encode = None  # cache_features' encoder; None: batches carry the clouds
+
+    def cache_features(self, encode, dim: int) -> None:
+        """From now on batches carry each cloud's feature ``encode(points, mask) -> (n, dim)``
+        instead of the cloud (SEER's stored embeddings: the encoder must no longer change).
+        A row is encoded the first time it is sampled after it was stored, so every add path
+        (collection, demonstrations, a resumed buffer) is covered and nothing is saved twice."""
+        if self.points_shape is None:
+            raise ValueError("cache_features needs a buffer of point clouds")
+        f = np.float32
+        self.encode, self.feat_dim = encode, dim
+        self.feat, self.next_feat = np.zeros((self.capacity, dim), f), np.zeros((self.capacity, dim), f)
+        self.feat_ok = np.zeros(self.capacity, bool)  # which rows' features are those of their clouds
+
+    def _fill_features(self, idx: np.ndarray, chunk: int = 1024) -> None:
+        missing = np.unique(idx[~self.feat_ok[idx]])
+        for s in range(0, len(missing), chunk):
+            rows = missing[s: s + chunk]
+            self.feat[rows] = self.encode(self.points[rows], self.mask[rows])
+            self.next_feat[rows] = self.encode(self.next_points[rows], self.next_mask[rows])
+            self.feat_ok[rows] = True
 
     @property
     def bytes_per_transition(self) -> int:
@@ -85,6 +112,8 @@ class ReplayBuffer:
         if self.points_shape is not None:
             self.points[i], self.mask[i] = obs[1], obs[2]
             self.next_points[i], self.next_mask[i] = next_obs[1], next_obs[2]
+            if self.encode is not None:
+                self.feat_ok[i] = False
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -96,7 +125,10 @@ class ReplayBuffer:
     def batch(self, idx: np.ndarray, device: str | torch.device = "cpu") -> Batch:
         t = lambda a: torch.as_tensor(a[idx], device=device)  # noqa: E731
         extra = {}
-        if self.points_shape is not None:
+        if self.encode is not None:
+            self._fill_features(idx)
+            extra = dict(feat=t(self.feat), next_feat=t(self.next_feat))
+        elif self.points_shape is not None:
             extra = dict(points=t(self.points), mask=t(self.mask), next_points=t(self.next_points),
                          next_mask=t(self.next_mask))
         return Batch(obs=t(self.obs), act=t(self.act), reward=t(self.reward), cost=t(self.cost),
@@ -109,6 +141,8 @@ class ReplayBuffer:
         keys = ["obs", "next_obs", "act", "reward", "cost", "done"]
         if self.points_shape is not None:
             keys += ["points", "next_points", "mask", "next_mask"]
+        if self.encode is not None:  # a resumed run reads the features the uninterrupted one would
+            keys += list(FEATURE_KEYS)
         return dict(size=self.size, pos=self.pos, capacity=self.capacity,
                     **{k: getattr(self, k)[: self.size].copy() for k in keys})
 
@@ -117,8 +151,12 @@ class ReplayBuffer:
             raise ValueError(f"buffer checkpoint has capacity {state['capacity']}, this buffer {self.capacity}")
         self.size, self.pos = state["size"], state["pos"]
         for k, v in state.items():
+            if k in FEATURE_KEYS and self.encode is None:
+                continue  # stored features of a frozen encoder this buffer does not cache
             if isinstance(v, np.ndarray):
                 if v.shape[1:] != getattr(self, k).shape[1:]:
                     raise ValueError(f"buffer checkpoint field {k} has shape {v.shape[1:]}, expected "
                                      f"{getattr(self, k).shape[1:]}")
                 getattr(self, k)[: len(v)] = v
+        if self.encode is not None and "feat_ok" not in state:
+            self.feat_ok[:] = False

@@ -156,6 +156,12 @@ class AgentConfig:
     critic ensemble's own targets do). False: the online PointNet's feature of s' (no graph)
     serves both the target critic and the actor's a' ~ pi(s'), as in DrQ-v2 (Yarats et al.
     2021), one pass of the encoder per update fewer."""
+    encoder_freeze_step: int | None = None
+    """Point clouds: from the first update at or after this env step the PointNet is frozen
+    and each stored cloud's feature is computed once and kept in the replay buffer (SEER,
+    Chen et al. 2021: stored embeddings). The heads then train on stored features at about a
+    state run's cost per update; the target PointNet takes the online one's weights. None:
+    trained end to end for the whole run (the paper's)."""
     device: str = "cpu"
     """'cpu' or 'cuda' (when available)."""
     precision: str = "fp32"
@@ -193,6 +199,8 @@ class AgentConfig:
             raise ValueError(f"unknown encoder {self.encoder!r}; known: auto, none, shared")
         if self.encoder_grad_rows is not None and self.encoder_grad_rows < 1:
             raise ValueError(f"encoder_grad_rows must be None (every row) or >= 1, got {self.encoder_grad_rows}")
+        if self.encoder_freeze_step is not None and self.encoder_freeze_step < 0:
+            raise ValueError(f"encoder_freeze_step must be None (never) or an env step >= 0, got {self.encoder_freeze_step}")
         if self.lambda_init < 0 or (self.lambda_max is not None and self.lambda_max < self.lambda_init):
             raise ValueError(f"need lambda_max >= lambda_init >= 0, got {self.lambda_max}, {self.lambda_init}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
@@ -210,7 +218,7 @@ class AgentConfig:
             raise ValueError("point_centroids needs point-cloud observations read by the agent's own PointNet "
                              "(obs 'points' or 'points-gt')")
         point_only = dict(encoder_precision=("fp32", self.precision), encoder_grad_rows=(None,),
-                          target_encoder=(True,))
+                          target_encoder=(True,), encoder_freeze_step=(None,))
         set_ = [k for k, ok in point_only.items() if getattr(self, k) not in ok]
         if set_ and not has_points:
             raise ValueError(f"{', '.join(set_)} act on the agent's own PointNet: they need point-cloud observations "
@@ -438,10 +446,11 @@ PointPendulum-v1; the bf16 encoder alone learned the default's curve)."""
 
 SAVED_AGENT_DEFAULTS = {"precision": "fp32", "lambda_max": None, "point_centroids": False, "budget_unit": "step",
                         "cost_action": "sampled", "cost_smoothing": 0.0,
-                        "encoder_precision": "fp32", "encoder_grad_rows": None, "target_encoder": True}
+                        "encoder_precision": "fp32", "encoder_grad_rows": None, "target_encoder": True,
+                        "encoder_freeze_step": None}
 """AgentConfig fields added after runs were saved, at the value those runs had (float32;
 an unbounded multiplier; a PointNet without part centroids, trained on every row, with a
-target copy), for files that predate them."""
+target copy, never frozen), for files that predate them."""
 SAVED_RUN_DEFAULTS = {"obs_version": 1, "sampler": "fcua", "command": False, "segmenter": "", "estimator": "",
                       "init_critics": False, "target_noise": 0.0}
 """The same for TrainConfig (version 1's observation; the paper's sampler; no command; the

@@ -102,6 +102,7 @@ class Trainer:
             return
         state = load_checkpoint(self.ckpt_path, self.agent.device)
         self.agent.load_state_dict(state["agent"])
+        self._cache_features()
         if state.get("buffer") is not None:
             self.buffer.load_state_dict(state["buffer"])
         self.step, self.episode, self.log.rows = state["step"], state["episode"], state["rows"]
@@ -235,6 +236,7 @@ class Trainer:
                 bar.update(n)
                 if self.step >= cfg.update_after and self.buffer.size >= cfg.batch_size:
                     last, dt = self._update(cfg.updates_per_step * n)
+                    self._cache_features()
                     t_updates += dt
                     updates += cfg.updates_per_step * n
                 if ended:
@@ -275,6 +277,12 @@ class Trainer:
             batch = mixed_batch(self.buffer, self.demos, cfg.batch_size, cfg.demo_fraction, self.rng, self.agent.device)
             last = self.agent.update(batch, self.step, actor=self.step >= cfg.actor_update_after, n_demo=n_demo)
         return last, time.perf_counter() - t0
+
+    def _cache_features(self) -> None:
+        """Once the agent froze its PointNet (AgentConfig.encoder_freeze_step), the replay
+        buffer hands out stored features instead of clouds (SEER; demonstrations hold no clouds)."""
+        if self.agent.encoder_frozen and self.buffer.encode is None:
+            self.buffer.cache_features(self.agent.encode, self.agent.encoder.feature_dim)
 
     def _end_episode(self, ep: EpisodeStats, last: dict, ups: float, bar, deterministic: bool = False) -> None:
         self.episode += 1
