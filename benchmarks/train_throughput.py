@@ -62,9 +62,11 @@ PointNet frozen from the first update with stored features (``encoder_freeze_ste
 rate of a run's steps after its freeze)."""
 
 
-def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float:
+def run(demos: str | None, steps: int, agent: dict, obs: str = "state"):
     """env steps/s of one run; a point-cloud run (no demos) acts at random without updates for
-    its first POINT_WARMUP steps and has no periodic evaluation."""
+    its first POINT_WARMUP steps and has no periodic evaluation: for it (updating phase's rate,
+    random phase's rate), timed from the episode end at POINT_WARMUP (a multiple of the
+    drawer's 100-step episodes; the random phase's time includes the trainer's start)."""
     agent = dict(agent)
     amax = agent.pop("amax", False)
     if demos:
@@ -80,7 +82,10 @@ def run(demos: str | None, steps: int, agent: dict, obs: str = "state") -> float
         t = Trainer(cfg, tmp, progress=False)
         t0 = time.perf_counter()
         t.train()
-        return steps / (time.perf_counter() - t0)
+        if demos:
+            return steps / (time.perf_counter() - t0)
+        at_warmup = next(r["wall_s"] for r in t.rows if r["kind"] == "train" and r["step"] == POINT_WARMUP)
+        return (steps - POINT_WARMUP) / (t.wall_s - at_warmup), POINT_WARMUP / at_warmup
     finally:
         agent_module.PointNet = before
         shutil.rmtree(tmp)
@@ -135,18 +140,21 @@ def main() -> None:
 
 
 def points_main(args) -> None:
-    """``--obs points-gt|points``: an end-to-end point-cloud run, the pool now and before. The
-    rate is that of the updating phase: (steps - POINT_WARMUP) over the run's time less that of
-    a POINT_WARMUP-step run (random actions, no updates: the same for every variant)."""
+    """``--obs points-gt|points``: an end-to-end point-cloud run, each of ``POINT_VARIANTS``.
+    The rate is that of the updating phase, the steps after POINT_WARMUP random ones, timed
+    within the run (until 2026-12-25 it was the run's time less a separate POINT_WARMUP-step
+    run's, which a path as fast as the random phase could not resolve); the random phase's rate
+    is the default path's, from the same runs."""
     if args.steps <= POINT_WARMUP:
         raise SystemExit(f"--steps must exceed the {POINT_WARMUP} warm-up steps of a point-cloud run")
-    warm_s = POINT_WARMUP / run(None, POINT_WARMUP, POINT_VARIANTS["fp32 eager"], args.obs)
     variants = {k: POINT_VARIANTS[k] for k in dict.fromkeys(["fp32 eager", *args.point_variants])}
-    rates = {k: [] for k in variants}
+    rates, warm = {k: [] for k in variants}, []
     for _ in range(args.repeats):
         for name, agent in variants.items():
-            total_s = args.steps / run(None, args.steps, agent, args.obs)
-            rates[name].append((args.steps - POINT_WARMUP) / (total_s - warm_s))
+            rate, warm_rate = run(None, args.steps, agent, args.obs)
+            rates[name].append(rate)
+            warm.append(warm_rate)
+    warm_s = POINT_WARMUP / statistics.median(warm)
     med = {k: statistics.median(v) for k, v in rates.items()}
     base = med["fp32 eager"]
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch threads {args.threads}"
