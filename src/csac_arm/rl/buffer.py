@@ -80,8 +80,8 @@ class ReplayBuffer:
     def cache_features(self, encode, dim: int) -> None:
         """From now on batches carry each cloud's feature ``encode(points, mask) -> (n, dim)``
         instead of the cloud (SEER's stored embeddings: the encoder must no longer change).
-        A row is encoded the first time it is sampled after it was stored, so every add path
-        (collection, demonstrations, a resumed buffer) is covered and nothing is saved twice."""
+        A row is encoded the first time it is sampled after it was stored (the rows stored before
+        this call included), in one call for all of a batch's new rows."""
         if self.points_shape is None:
             raise ValueError("cache_features needs a buffer of point clouds")
         f = np.float32
