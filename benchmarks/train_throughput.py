@@ -144,7 +144,7 @@ def points_main(args) -> None:
     The rate is that of the updating phase, the steps after POINT_WARMUP random ones, timed
     within the run (until 2026-12-25 it was the run's time less a separate POINT_WARMUP-step
     run's, which a path as fast as the random phase could not resolve); the random phase's rate
-    is the default path's, from the same runs."""
+    printed is the median over all the runs' random phases."""
     if args.steps <= POINT_WARMUP:
         raise SystemExit(f"--steps must exceed the {POINT_WARMUP} warm-up steps of a point-cloud run")
     variants = {k: POINT_VARIANTS[k] for k in dict.fromkeys(["fp32 eager", *args.point_variants])}
