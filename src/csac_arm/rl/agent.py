@@ -8,7 +8,6 @@ An update reads top to bottom: critics (reward twins, Eq. 21, 23), cost critics 
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import math
 from dataclasses import asdict
@@ -99,9 +98,15 @@ class Agent:
         """(n, N, F) clouds -> (n, feature_dim) float32 PointNet features, as the update computes
         them (AgentConfig.encoder_precision): what a frozen encoder's replay buffer stores."""
         t = lambda a: None if a is None else torch.as_tensor(a, device=self.device)  # noqa: E731
-        bf16 = self.cfg.encoder_precision == "bf16" or self.cfg.precision == "bf16"
-        with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=bf16):
+        with self._encoder_autocast():
             return self.encoder(t(points), t(mask)).float().cpu().numpy()
+
+    def _encoder_autocast(self):
+        """The PointNet's number format in the update and in ``encode``: bfloat16 under
+        encoder_precision 'bf16' or under the update's own precision 'bf16' (for_points allows
+        no other pairing), float32 otherwise."""
+        bf16 = "bf16" in (self.cfg.encoder_precision, self.cfg.precision)
+        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=bf16)
 
     # ------------------------------------------------------------------ features
     def _features(self, obs, points, mask, enc) -> torch.Tensor:
@@ -123,8 +128,7 @@ class Agent:
             if not self.encoder_frozen:
                 raise ValueError("a batch of stored PointNet features needs a frozen encoder (encoder_freeze_step)")
             return torch.cat([stored, obs], dim=-1)
-        bf16 = self.cfg.encoder_precision == "bf16"  # else as the update's own precision
-        with torch.autocast(self.device.type, dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+        with self._encoder_autocast():
             n = points.shape[0]
             if grad_rows is None or grad_rows >= n or not torch.is_grad_enabled():
                 f = enc(points, mask).float()
